@@ -1,0 +1,56 @@
+"""The paper preset aerodynamics: linear C_N and C_m, C_A(alpha) = C_A,max cos^2(alpha)."""
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from iadsim import checks
+
+#: Pitch-damping settings of the paper (Sec. II.D): the Table 2 value, zero, or sign flipped.
+CMQ_SETTINGS = ("stable", "neutral", "unstable")
+
+
+@dataclass(frozen=True)
+class LinearAero:
+    """Linear aerodynamics about the attachment point C (PHYSICS.md section 3).
+
+    Parameters
+    ----------
+    ca_max
+        Axial-force coefficient at zero angle of attack (Table 2 "Max C_A").
+    cn_alpha_per_rad, cm_alpha_per_rad
+        Normal-force and pitching-moment slopes about C [1/rad].
+    cmq_per_rad
+        Pitch-damping coefficient about C, dC_m / d(Q d / 2V) [1/rad].
+
+    Notes
+    -----
+    C_A = C_A,max cos^2(alpha) is a documented stand-in for "maximum at zero alpha";
+    C_N = C_N,alpha alpha and C_m = C_m,alpha alpha (paper Sec. II.D, eq 24).
+    """
+
+    ca_max: float
+    cn_alpha_per_rad: float
+    cm_alpha_per_rad: float
+    cmq_per_rad: float
+
+    def __post_init__(self) -> None:
+        checks.non_negative("ca_max", self.ca_max)
+        checks.finite("cn_alpha_per_rad", self.cn_alpha_per_rad)
+        checks.finite("cm_alpha_per_rad", self.cm_alpha_per_rad)
+        checks.finite("cmq_per_rad", self.cmq_per_rad)
+
+    def coefficients(self, alpha_rad, mach, xp=np):
+        c_a = self.ca_max * xp.cos(alpha_rad) ** 2
+        c_n = self.cn_alpha_per_rad * alpha_rad
+        c_m = self.cm_alpha_per_rad * alpha_rad
+        return c_a, c_n, c_m
+
+    def pitch_damping(self, alpha_rad, mach, xp=np):
+        return self.cmq_per_rad + 0.0 * alpha_rad
+
+    def with_cmq_setting(self, setting: str, stable_cmq_per_rad: float) -> "LinearAero":
+        """Copy with C_mQ set to the paper's stable / neutral / unstable choice."""
+        checks.one_of("cmq", setting, CMQ_SETTINGS)
+        sign = {"stable": 1.0, "neutral": 0.0, "unstable": -1.0}[setting]
+        return replace(self, cmq_per_rad=sign * stable_cmq_per_rad)

@@ -1,0 +1,19 @@
+"""The environment a case flies in: an atmosphere and constant flat-planet gravity."""
+
+from dataclasses import dataclass
+
+from iadsim import checks
+from iadsim.errors import InputError
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Atmosphere model and gravitational acceleration (acting along inertial down)."""
+
+    atmosphere: object
+    gravity_m_s2: float
+
+    def __post_init__(self) -> None:
+        checks.non_negative("gravity_m_s2", self.gravity_m_s2)
+        if not (hasattr(self.atmosphere, "density") and hasattr(self.atmosphere, "speed_of_sound")):
+            raise InputError("atmosphere", "be an atmosphere model", type(self.atmosphere).__name__)

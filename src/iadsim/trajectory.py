@@ -1,0 +1,147 @@
+"""The result of one simulation: a value holding time series, derived quantities and status."""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from iadsim.constants import DEG
+from iadsim.dynamics import STATE_NAMES, EquationsOfMotion, flow_at_c
+
+#: Derived series: name -> (units, long name).  Moments are about the aeroshell CM (Fig 12).
+DERIVED = {
+    "alpha_deg": ("deg", "aeroshell angle of attack"),
+    "alpha_iad_deg": ("deg", "IAD angle of attack"),
+    "delta_theta_deg": ("deg", "pitch difference theta - theta'"),
+    "q_rate_deg_s": ("deg/s", "aeroshell pitch rate"),
+    "q_rate_iad_deg_s": ("deg/s", "IAD pitch rate"),
+    "theta_deg": ("deg", "aeroshell pitch angle"),
+    "theta_iad_deg": ("deg", "IAD pitch angle"),
+    "mach": ("1", "Mach number"),
+    "speed_m_s": ("m/s", "airspeed of C"),
+    "altitude_m": ("m", "altitude"),
+    "downrange_m": ("m", "downrange distance"),
+    "dynamic_pressure_pa": ("Pa", "free-stream dynamic pressure"),
+    "density_kg_m3": ("kg/m^3", "atmospheric density"),
+    "flight_path_angle_deg": ("deg", "flight-path angle (theta - alpha)"),
+    "interface_moment_nm": ("N m", "interface moment M_R on the aeroshell"),
+    "moment_aero_cm_nm": ("N m", "aeroshell aerodynamic moment about its CM"),
+    "moment_interface_cm_nm": ("N m", "interface moment about the aeroshell CM"),
+    "moment_iad_force_cm_nm": ("N m", "moment of the IAD force transmitted through C"),
+    "moment_thrust_cm_nm": ("N m", "moment of the virtual thrust about the aeroshell CM"),
+    "moment_total_cm_nm": ("N m", "total moment about the aeroshell CM"),
+}
+
+
+def _moment_about_cm(r_x, r_z, force):
+    """Moment about the CM of a force applied at C, where the CM sits at r from C."""
+    return -(r_z * force[0] - r_x * force[1])
+
+
+def derived_quantities(eom: EquationsOfMotion, states: np.ndarray) -> dict[str, np.ndarray]:
+    """Every series of :data:`DERIVED`, evaluated at each column of ``states`` (8 x N)."""
+    if states.shape[1] == 0:
+        return {name: np.empty(0) for name in DERIVED}
+    y = states
+    flow = flow_at_c(y, eom.atmosphere)
+    loads = eom.loads(y)
+    du, dw, dq, _ = eom.accelerations(y)
+    shell = eom.vehicle.aeroshell
+    r_x, r_z, m = shell.x_cm_m, shell.z_cm_m, shell.mass_kg
+    q, u, w = y[2], y[0], y[1]
+    a_cm = (du + q * w + dq * r_z - q * q * r_x, dw - q * u - dq * r_x - q * q * r_z)
+    hinge = tuple(
+        m * a_cm[i] - loads.aero_force[i] - loads.thrust_force[i] - loads.gravity_force[i]
+        for i in range(2)
+    )
+    aero = loads.aero_moment + _moment_about_cm(r_x, r_z, loads.aero_force)
+    iad_force = _moment_about_cm(r_x, r_z, hinge)
+    thrust = _moment_about_cm(r_x, r_z, loads.thrust_force)
+    interface = loads.interface_moment + 0.0 * q
+    return {
+        "alpha_deg": flow.alpha_rad / DEG,
+        "alpha_iad_deg": flow.alpha_iad_rad / DEG,
+        "delta_theta_deg": (y[4] - y[5]) / DEG,
+        "q_rate_deg_s": y[2] / DEG,
+        "q_rate_iad_deg_s": y[3] / DEG,
+        "theta_deg": y[4] / DEG,
+        "theta_iad_deg": y[5] / DEG,
+        "mach": flow.mach,
+        "speed_m_s": flow.speed_m_s,
+        "altitude_m": y[6].copy(),
+        "downrange_m": y[7].copy(),
+        "dynamic_pressure_pa": flow.dynamic_pressure_pa,
+        "density_kg_m3": flow.density_kg_m3 + 0.0 * q,
+        "flight_path_angle_deg": (y[4] - flow.alpha_rad) / DEG,
+        "interface_moment_nm": interface,
+        "moment_aero_cm_nm": aero,
+        "moment_interface_cm_nm": interface,
+        "moment_iad_force_cm_nm": iad_force,
+        "moment_thrust_cm_nm": thrust,
+        "moment_total_cm_nm": aero + interface + iad_force + thrust,
+    }
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Time series of one case.
+
+    Attributes
+    ----------
+    time_s, states
+        Output times (N,) and states (8, N) in :data:`iadsim.dynamics.STATE_NAMES` order; the
+        last column is the stopping point when a stop rule fired.
+    derived
+        Series of :data:`DERIVED` (degrees at this edge, SI otherwise).
+    status
+        'success' or 'failed'.
+    termination
+        'mach', 'alpha', 'alpha_iad', 'duration', or 'solver-failure'.
+    message
+        The solver's message or the failure reason.
+    nfev, njev, nlu
+        Right-hand-side evaluations, Jacobian evaluations, LU decompositions.
+    """
+
+    case_name: str
+    time_s: np.ndarray
+    states: np.ndarray
+    derived: dict = field(repr=False)
+    status: str
+    termination: str
+    message: str
+    nfev: int
+    njev: int = 0
+    nlu: int = 0
+
+    @classmethod
+    def failed(cls, case_name: str, reason: str, nfev: int) -> "Trajectory":
+        return cls(case_name=case_name, time_s=np.empty(0), states=np.empty((8, 0)),
+                   derived={name: np.empty(0) for name in DERIVED}, status="failed",
+                   termination="solver-failure", message=reason, nfev=nfev)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "success"
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name == "time_s":
+            return self.time_s
+        if name in STATE_NAMES:
+            return self.states[STATE_NAMES.index(name)]
+        return self.derived[name]
+
+    @property
+    def final_time_s(self) -> float:
+        return float(self.time_s[-1]) if self.time_s.size else float("nan")
+
+    @property
+    def final_mach(self) -> float:
+        return float(self.derived["mach"][-1]) if self.time_s.size else float("nan")
+
+    def summary(self) -> str:
+        """One line: status, termination reason, final time and Mach."""
+        if not self.time_s.size:
+            return f"{self.case_name}: {self.status} ({self.message})"
+        return (f"{self.case_name}: {self.status}, stopped by {self.termination} at "
+                f"t = {self.final_time_s:.3f} s, Mach {self.final_mach:.3f}, "
+                f"alpha {self.derived['alpha_deg'][-1]:+.3f} deg")

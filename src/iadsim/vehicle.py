@@ -1,0 +1,96 @@
+"""The vehicle: two rigid bodies joined at the attachment point C by a torsion spring-damper."""
+
+from dataclasses import dataclass, field, replace
+
+from iadsim import checks
+from iadsim.errors import InputError
+
+
+@dataclass(frozen=True)
+class Body:
+    """One rigid body, described in its own frame (origin at C, x forward, z down).
+
+    Parameters
+    ----------
+    mass_kg
+        Mass.
+    inertia_kg_m2
+        Pitch moment of inertia about the body's own centre of mass (PHYSICS.md s.2: the
+        paper's Table 1 value; the parallel-axis term is added by the dynamics).
+    x_cm_m, z_cm_m
+        Centre-of-mass location in the body frame.
+    reference_area_m2, reference_length_m
+        S and d of the aerodynamic coefficients.
+    aero
+        Aerodynamic model (see :mod:`iadsim.aero`).
+    """
+
+    mass_kg: float
+    inertia_kg_m2: float
+    x_cm_m: float
+    z_cm_m: float
+    reference_area_m2: float
+    reference_length_m: float
+    aero: object = field(repr=False)
+
+    def __post_init__(self) -> None:
+        checks.positive("mass_kg", self.mass_kg)
+        checks.positive("inertia_kg_m2", self.inertia_kg_m2)
+        checks.finite("x_cm_m", self.x_cm_m)
+        checks.finite("z_cm_m", self.z_cm_m)
+        checks.positive("reference_area_m2", self.reference_area_m2)
+        checks.positive("reference_length_m", self.reference_length_m)
+        if not (hasattr(self.aero, "coefficients") and hasattr(self.aero, "pitch_damping")):
+            raise InputError("aero", "be an aerodynamic model", type(self.aero).__name__)
+
+    @property
+    def inertia_about_c_kg_m2(self) -> float:
+        """Pitch inertia about the attachment point C (parallel-axis theorem)."""
+        return self.inertia_kg_m2 + self.mass_kg * (self.x_cm_m**2 + self.z_cm_m**2)
+
+
+@dataclass(frozen=True)
+class Interface:
+    """Torsion spring-damper at C: M_R = -kappa (theta - theta') - eta (Q - Q') (eq 19)."""
+
+    kappa_nm_per_rad: float
+    eta_nms_per_rad: float
+
+    def __post_init__(self) -> None:
+        checks.non_negative("kappa_nm_per_rad", self.kappa_nm_per_rad)
+        checks.non_negative("eta_nms_per_rad", self.eta_nms_per_rad)
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Aeroshell and IAD joined at C.  ``rigid=True`` locks the hinge (Delta theta = 0)."""
+
+    aeroshell: Body
+    iad: Body
+    interface: Interface
+    rigid: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("aeroshell", "iad"):
+            if not isinstance(getattr(self, name), Body):
+                raise InputError(name, "be a Body", type(getattr(self, name)).__name__)
+        if not isinstance(self.interface, Interface):
+            raise InputError("interface", "be an Interface", type(self.interface).__name__)
+
+    @property
+    def mass_kg(self) -> float:
+        return self.aeroshell.mass_kg + self.iad.mass_kg
+
+    def with_interface(self, interface: Interface) -> "Vehicle":
+        return replace(self, interface=interface)
+
+    def with_aero(self, aeroshell_aero, iad_aero) -> "Vehicle":
+        return replace(
+            self,
+            aeroshell=replace(self.aeroshell, aero=aeroshell_aero),
+            iad=replace(self.iad, aero=iad_aero),
+        )
+
+    def locked(self) -> "Vehicle":
+        """The same vehicle with the hinge locked: one rigid body."""
+        return replace(self, rigid=True)
