@@ -150,6 +150,7 @@ def _vehicle(table: dict, base_dir: Path) -> tuple[Vehicle, str]:
         if base is None and name not in table:
             raise InputError(f"vehicle.{name}", "be given (no default without a preset)",
                              "missing")
+        _check_keys(body_table, BODY_FIELDS + ("aero",), f"vehicle.{name}")
         aero_table = body_table.pop("aero", {})
         base_body = getattr(base, name) if base else None
         model = _aero(aero_table, name, base_dir, cmq, base_body.aero if base_body else None)

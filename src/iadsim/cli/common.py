@@ -8,6 +8,10 @@ from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.simulate import METHODS
 
 
+#: What an absent config section means (documented in ``iadsim presets``).
+SECTION_PRESETS = {"vehicle": {"preset": "paper"}, "case": {"preset": "free-flight"}}
+
+
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """CONFIG and the flags that override it (flags win over the file)."""
     parser.add_argument("config", nargs="?", type=Path,
@@ -56,10 +60,10 @@ def run_config_from_args(args: argparse.Namespace) -> config.RunConfig:
     overlay = overlay_from_args(args)
     if "interface" in overlay:
         overlay["interface"].pop("preset")
-    if args.config is None:
-        tables = config.merge({"vehicle": {"preset": "paper"}}, overlay)
-        return config.from_dict(tables)
-    tables = config.read_toml(args.config)
+    tables = config.read_toml(args.config) if args.config else {}
+    for section, default in SECTION_PRESETS.items():
+        tables.setdefault(section, dict(default))  # an absent section is the paper preset
     if "interface" in overlay:
         tables.pop("interface", None)
-    return config.from_dict(config.merge(tables, overlay), args.config.resolve().parent)
+    base_dir = args.config.resolve().parent if args.config else Path.cwd()
+    return config.from_dict(config.merge(tables, overlay), base_dir)

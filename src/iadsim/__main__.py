@@ -1,0 +1,5 @@
+import sys
+
+from iadsim.cli import main
+
+sys.exit(main())

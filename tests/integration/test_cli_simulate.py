@@ -1,0 +1,106 @@
+"""The ``iadsim simulate`` and ``iadsim presets`` commands, end to end."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from iadsim import io, presets, simulate
+from iadsim.cli import main
+
+CONTRACT_COLUMNS = ["time_s", "alpha_deg", "alpha_iad_deg", "delta_theta_deg", "q_rate_deg_s",
+                    "q_rate_iad_deg_s", "mach", "altitude_m", "dynamic_pressure_pa"]
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "iadsim", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def test_simulate_writes_the_csv_contract_and_a_summary(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "--case", "constant-velocity", "--kappa-hat", "3", "--eta-hat",
+                 "2", "--cmq", "neutral", "-o", str(out)]) == 0
+    summary = capsys.readouterr().out
+    assert "stopped by duration" in summary and "Mach 4.500" in summary
+    lines = [line for line in out.read_text().splitlines() if not line.startswith("#")]
+    assert lines[0].split(",")[:9] == CONTRACT_COLUMNS
+    table = io.read_trajectory(out)
+    time = table["time_s"].values
+    assert time[0] == 0.0 and time[-1] == pytest.approx(5.0)
+    assert np.all(np.diff(time) <= 1.0 / 200 + 1e-12)  # at least 200 samples per second
+    scenario = presets.paper_scenario("constant-velocity", 3.0, 2.0)
+    reference = simulate(scenario.vehicle, scenario.environment, scenario.case)
+    np.testing.assert_allclose(table["alpha_deg"].values, reference["alpha_deg"], rtol=0,
+                               atol=1e-12)
+    assert table.attrs["termination"] == "duration"
+    assert "kappa_hat = 3.0" in table.attrs["config_toml"]
+
+
+def test_netcdf_output_has_units(tmp_path):
+    out = tmp_path / "run.nc"
+    assert main(["simulate", "--kappa-hat", "1000", "--eta-hat", "2", "--rigid",
+                 "--samples-per-s", "50", "-o", str(out)]) == 0
+    data = xr.open_dataset(out)
+    assert data["alpha_deg"].attrs["units"] == "deg"
+    assert data["dynamic_pressure_pa"].attrs["units"] == "Pa"
+    assert data.attrs["termination"] == "mach"
+    assert data["mach"].values[-1] == pytest.approx(2.5, abs=1e-8)
+    assert np.abs(data["delta_theta_deg"].values).max() < 1e-9  # locked hinge
+    data.close()
+
+
+def test_dimensional_flags_equal_hats(tmp_path):
+    scenario = presets.paper_scenario("free-flight", 3.0, 2.0)
+    joint = scenario.vehicle.interface
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    main(["simulate", "--kappa-hat", "3", "--eta-hat", "2", "--no-gravity", "-o", str(a)])
+    main(["simulate", "--kappa", repr(joint.kappa_nm_per_rad), "--eta",
+          repr(joint.eta_nms_per_rad), "--no-gravity", "-o", str(b)])
+    np.testing.assert_allclose(io.read_trajectory(a)["alpha_deg"],
+                               io.read_trajectory(b)["alpha_deg"], atol=1e-9)
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["simulate", "--kappa-hat", "-3", "--eta-hat", "2", "-o", "x.csv"], "kappa_hat"),
+    (["simulate", "--kappa-hat", "3", "--eta-hat", "2", "--kappa", "5", "-o", "x.csv"],
+     "not both"),
+    (["simulate", "--kappa-hat", "3", "--eta-hat", "2", "-o", "x.txt"], "output"),
+    (["simulate", "missing.toml", "--kappa-hat", "3", "--eta-hat", "2", "-o", "x.csv"],
+     "missing.toml"),
+    (["simulate", "--kappa-hat", "3", "--eta-hat", "2", "--case", "orbit", "-o", "x.csv"],
+     "invalid choice"),
+    (["simulate", "-o", "x.csv"], "interface"),
+])
+def test_bad_arguments_exit_nonzero_without_traceback(tmp_path, args, needle):
+    result = subprocess.run([sys.executable, "-m", "iadsim", *args], capture_output=True,
+                            text=True, cwd=tmp_path, timeout=120)
+    assert result.returncode == 2
+    assert needle in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_bad_config_file_exits_with_field(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[interface]\nkappa_hat = 3.0\neta_hat = 2.0\n"
+                    "[vehicle]\npreset = 'paper'\n[vehicle.aeroshell]\nmass_kg = -5.0\n")
+    result = cli("simulate", str(path), "-o", str(tmp_path / "x.csv"))
+    assert result.returncode == 2
+    assert "vehicle.aeroshell.mass_kg: must be > 0; got -5.0" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_presets_are_listed_and_printed_as_loadable_toml(tmp_path):
+    listing = cli("presets")
+    assert listing.returncode == 0
+    for name in ("paper", "free-flight", "constant-velocity", "mars"):
+        assert name in listing.stdout
+    printed = cli("presets", "--toml", "--case", "constant-velocity")
+    assert printed.returncode == 0, printed.stderr
+    path = tmp_path / "cv.toml"
+    path.write_text(printed.stdout)
+    out = tmp_path / "cv.csv"
+    assert main(["simulate", str(path), "-o", str(out)]) == 0
+    assert io.read_trajectory(out)["time_s"].values[-1] == pytest.approx(5.0)
