@@ -56,7 +56,7 @@ def trajectory_to_dataset(trajectory: Trajectory, config_toml: str = "") -> xr.D
     return xr.Dataset(data, coords=coords, attrs=trajectory_metadata(trajectory, config_toml))
 
 
-def _check_suffix(path: Path) -> None:
+def check_output_suffix(path: Path) -> None:
     if path.suffix not in SUFFIXES:
         raise InputError("output", f"end in {' or '.join(SUFFIXES)}", str(path))
 
@@ -64,7 +64,7 @@ def _check_suffix(path: Path) -> None:
 def write_trajectory(trajectory: Trajectory, path: Path | str, config_toml: str = "") -> Path:
     """Write ``.csv`` or ``.nc`` by the file's suffix; parent folders are created."""
     path = Path(path)
-    _check_suffix(path)
+    check_output_suffix(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix == ".nc":
         trajectory_to_dataset(trajectory, config_toml).to_netcdf(path)
@@ -86,7 +86,7 @@ def read_trajectory(path: Path | str) -> xr.Dataset:
     """Read a trajectory written by :func:`write_trajectory` (or any CSV with a header row
     containing ``time_s``) as a Dataset on the ``time_s`` dimension."""
     path = Path(path)
-    _check_suffix(path)
+    check_output_suffix(path)
     if path.suffix == ".nc":
         try:
             return xr.load_dataset(path)
@@ -115,3 +115,16 @@ def read_trajectory(path: Path | str) -> xr.Dataset:
     time = values[:, header.index("time_s")]
     data = {name: ("time_s", values[:, i]) for i, name in enumerate(header) if name != "time_s"}
     return xr.Dataset(data, coords={"time_s": time}, attrs=attrs)
+
+
+def recorded_config(path: Path | str) -> dict:
+    """The config tables recorded in an iadsim output file (to rerun it)."""
+    import tomllib
+
+    text = read_trajectory(path).attrs.get("config_toml", "")
+    if not text:
+        raise InputError(str(path), "carry an iadsim config (config_toml attribute)", "none")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise InputError(str(path), "carry a valid TOML config", str(error)) from None

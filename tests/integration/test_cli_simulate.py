@@ -104,3 +104,14 @@ def test_presets_are_listed_and_printed_as_loadable_toml(tmp_path):
     out = tmp_path / "cv.csv"
     assert main(["simulate", str(path), "-o", str(out)]) == 0
     assert io.read_trajectory(out)["time_s"].values[-1] == pytest.approx(5.0)
+
+
+def test_a_case_reruns_from_its_output_file_alone(tmp_path):
+    first = tmp_path / "first.nc"
+    assert main(["simulate", "--case", "constant-velocity", "--kappa-hat", "30", "--eta-hat",
+                 "0.5", "--cmq", "unstable", "--rtol", "1e-9", "-o", str(first)]) == 0
+    again = tmp_path / "again.csv"
+    assert main(["simulate", "--from", str(first), "-o", str(again)]) == 0
+    a, b = io.read_trajectory(first), io.read_trajectory(again)
+    np.testing.assert_array_equal(a["alpha_deg"].values, b["alpha_deg"].values)  # bit for bit
+    assert b.attrs["config_toml"] == a.attrs["config_toml"]

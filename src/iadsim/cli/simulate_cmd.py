@@ -2,7 +2,8 @@
 
 from pathlib import Path
 
-from iadsim import io
+from iadsim import config, io
+from iadsim.errors import InputError
 from iadsim.cli.common import add_run_arguments, run_config_from_args
 from iadsim.simulate import simulate
 
@@ -11,14 +12,21 @@ def register(commands) -> None:
     parser = commands.add_parser("simulate", help="simulate one case",
                                  description="Simulate one case and write its time series.")
     add_run_arguments(parser)
+    parser.add_argument("--from", dest="from_output", type=Path, metavar="OUTPUT",
+                        help="rerun the case recorded in an iadsim .csv/.nc output file")
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help="output file: .csv (one row per time) or .nc (NetCDF)")
     parser.set_defaults(handler=run)
 
 
 def run(args) -> int:
-    io._check_suffix(args.output)
-    run_config = run_config_from_args(args)
+    io.check_output_suffix(args.output)
+    if args.from_output is not None:
+        if args.config is not None:
+            raise InputError("--from", "not be combined with a CONFIG file", str(args.config))
+        run_config = config.from_dict(io.recorded_config(args.from_output))
+    else:
+        run_config = run_config_from_args(args)
     trajectory = simulate(run_config.vehicle, run_config.environment, run_config.case,
                           run_config.solver)
     path = io.write_trajectory(trajectory, args.output, run_config.to_toml())
