@@ -294,7 +294,8 @@ def load(path: Path | str, overlay: dict | None = None) -> RunConfig:
 def preset_tables(case_name: str = "free-flight", kappa_hat: float = 3.0,
                   eta_hat: float = 2.0, cmq: str = "neutral") -> dict:
     """A complete, explicit config (every physical value written out) for the paper setup."""
-    vehicle = presets.paper_vehicle(cmq)
+    # Aero tables carry Table 2's stable C_mQ; the ``cmq`` setting applies it on load.
+    vehicle = presets.paper_vehicle("stable")
     environment = presets.environment(presets.case_environment(case_name))
     case = presets.case(case_name)
 

@@ -61,6 +61,8 @@ def test_preset_tables_round_trip_through_the_loader():
     scenario = presets.paper_scenario("constant-velocity", 10.0, 0.5, "unstable")
     assert run.case == scenario.case
     assert run.vehicle.aeroshell.mass_kg == scenario.vehicle.aeroshell.mass_kg
+    assert run.vehicle.aeroshell.aero == scenario.vehicle.aeroshell.aero  # C_mQ = +0.360
+    assert run.vehicle.iad.aero.cmq_per_rad == 0.311
     assert run.vehicle.interface.kappa_nm_per_rad == pytest.approx(
         scenario.vehicle.interface.kappa_nm_per_rad, rel=1e-12)
 

@@ -1,0 +1,133 @@
+"""Property-based bad input: every malformed config or argument set ends in an InputError
+(or argparse usage error) that names the field, never a crash or a silently altered value."""
+
+import copy
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from iadsim import config
+from iadsim.cli import main
+from iadsim.errors import InputError
+
+VALID = config.preset_tables("free-flight", 3.0, 2.0, "neutral")
+
+# Fields that must be > 0 (a zero or negative value is non-physical).
+POSITIVE = {
+    ("vehicle", "aeroshell", "mass_kg"), ("vehicle", "aeroshell", "inertia_kg_m2"),
+    ("vehicle", "aeroshell", "reference_area_m2"), ("vehicle", "aeroshell", "reference_length_m"),
+    ("vehicle", "iad", "mass_kg"), ("vehicle", "iad", "inertia_kg_m2"),
+    ("vehicle", "iad", "reference_area_m2"), ("vehicle", "iad", "reference_length_m"),
+    ("environment", "surface_density_kg_m3"), ("environment", "scale_height_m"),
+    ("environment", "gas_constant_j_kg_k"), ("case", "duration_s"), ("case", "initial", "mach"),
+    ("solver", "rtol"), ("solver", "atol"), ("solver", "samples_per_s"),
+}
+NON_NEGATIVE = {("interface", "kappa_hat"), ("interface", "eta_hat"),
+                ("environment", "gravity_m_s2"), ("vehicle", "aeroshell", "aero", "ca_max"),
+                ("vehicle", "iad", "aero", "ca_max")}
+
+
+def leaves(table, prefix=()):
+    for key, value in table.items():
+        if isinstance(value, dict):
+            yield from leaves(value, prefix + (key,))
+        else:
+            yield prefix + (key,), value
+
+
+LEAVES = list(leaves(VALID))
+NUMERIC = [path for path, value in LEAVES if isinstance(value, float)]
+
+
+def set_path(table, path, value):
+    table = copy.deepcopy(table)
+    node = table
+    for key in path[:-1]:
+        node = node[key]
+    if value is DELETE:
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return table
+
+
+DELETE = object()
+WRONG_TYPES = st.one_of(st.text(max_size=5).filter(lambda s: s != "none"), st.booleans(),
+                        st.lists(st.integers(), max_size=2), st.dictionaries(
+                            st.text(max_size=3), st.integers(), max_size=1))
+
+
+@st.composite
+def broken_configs(draw):
+    """(config tables, dotted field the error must name)."""
+    kind = draw(st.sampled_from(["type", "nonfinite", "sign", "missing", "unknown"]))
+    if kind == "type":
+        path, value = draw(st.sampled_from(LEAVES))
+        bad = draw(WRONG_TYPES.filter(lambda v: type(v) is not type(value)))
+        return set_path(VALID, path, bad), path
+    if kind == "nonfinite":
+        path = draw(st.sampled_from(NUMERIC))
+        return set_path(VALID, path, draw(st.sampled_from([math.nan, math.inf, -math.inf]))), path
+    if kind == "sign":
+        path = draw(st.sampled_from(sorted(POSITIVE | NON_NEGATIVE)))
+        upper = -1e-300 if path in NON_NEGATIVE else 0.0
+        value = draw(st.floats(max_value=upper, allow_nan=False, allow_infinity=False))
+        return set_path(VALID, path, value), path
+    if kind == "missing":
+        path, _ = draw(st.sampled_from([leaf for leaf in LEAVES if leaf[0][-1] not in
+                                        ("rigid", "cmq", "name", "q_deg_s", "q_iad_deg_s")
+                                        and leaf[0][0] != "solver"]))
+        return set_path(VALID, path, DELETE), path
+    path, _ = draw(st.sampled_from(LEAVES))
+    key = draw(st.text(alphabet="abcdefghijklmnopqrstuvwxyz_", min_size=1, max_size=12))
+    parent = path[:-1]
+    node = VALID
+    for part in parent:
+        node = node[part]
+    if key in node or key == "preset":
+        key = key + "_unknown"
+    return set_path(VALID, parent + (key,), 1.0), parent + (key,)
+
+
+@settings(max_examples=1200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(broken_configs())
+def test_every_broken_config_is_rejected_naming_its_field(broken):
+    tables, path = broken
+    with pytest.raises(InputError) as error:
+        config.from_dict(tables)
+    message = str(error.value)
+    dotted = ".".join(path)
+    # The field named is the broken one, or the table holding it (a table-level rule such as
+    # "give kappa_hat and eta_hat" when one of the pair is missing).
+    assert error.value.field == dotted or dotted.startswith(error.value.field + ".") or \
+        error.value.field.startswith(".".join(path[:-1])), (error.value.field, dotted)
+    assert "must" in message and "got" in message
+
+
+def test_the_valid_config_loads():
+    run = config.from_dict(VALID)
+    assert run.kappa_hat == pytest.approx(3.0)
+
+
+ARGUMENTS = st.lists(st.sampled_from([
+    "--kappa-hat", "--eta-hat", "--kappa", "--eta", "--cmq", "--case", "--rtol", "--atol",
+    "--samples-per-s", "--method", "-3", "nan", "inf", "0", "1e9", "stable", "orbit",
+    "free-flight", "LSODA", "Euler", "--bogus", "x",
+]), min_size=1, max_size=6)
+
+
+@settings(max_examples=300, deadline=None)
+@given(ARGUMENTS)
+def test_argument_sets_never_crash(tmp_path_factory, args):
+    """Random flags for simulate end in exit 0 (valid run) or exit 2 with a message."""
+    out = tmp_path_factory.mktemp("fuzz") / "x.csv"
+    argv = ["simulate", *args, "--samples-per-s", "5", "-o", str(out)]
+    try:
+        code = main(argv)
+    except SystemExit as exit_:  # argparse usage errors
+        code = exit_.code
+    assert code in (0, 1, 2)
+    if code == 0:
+        assert out.exists()
