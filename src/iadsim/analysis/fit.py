@@ -1,0 +1,486 @@
+"""The paper's two-mode fit of the aeroshell angle of attack (eq 28, PHYSICS.md s.7).
+
+alpha(t) = A1 e^{B1 t} cos(w1 t + phi1) + A2 e^{B2 t} cos(w2 t + phi2)
+
+The fit needs no hand-made starting point: a matrix-pencil estimate of the signal's poles
+gives the initial B, w of the two most energetic modes, and a nonlinear least-squares
+refinement (MINPACK Levenberg-Marquardt through ``scipy.optimize.least_squares``) fits the
+samples themselves.  See docs/analysis.md for the choices (no mean removal, which mode is
+"the long-period one", when a fit counts).
+"""
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from iadsim import checks
+
+#: The paper's acceptance rule: R^2 in excess of 0.99 (Sec. III.B).
+PAPER_R2_THRESHOLD = 0.99
+
+#: Fewest samples a fit is attempted on (8 parameters need clearly more than 8 points).
+MIN_SAMPLES = 24
+
+#: Matrix-pencil parameter L is N/3 (Hua & Sarkar 1990's recommended N/3..N/2) but at most
+#: this many Hankel columns, which keeps the pencil at ~2 ms for a 1000-sample signal.
+MAX_PENCIL_COLUMNS = 80
+
+#: At most this many poles are kept from the pencil before the two strongest modes are
+#: chosen (over-estimating the order and discarding weak poles is more robust in noise).
+MAX_PENCIL_POLES = 12
+
+#: Largest growth exp(B T) over the record that a mode may have (pencil poles beyond it are
+#: spurious, and the model's exponentials are capped there in the refinement).
+MAX_GROWTH = 60.0
+
+#: A singular value of the Hankel matrix counts as signal when above this fraction of the
+#: largest one (and above the noise plateau, see ``_model_order``); the Gram-matrix route of
+#: :func:`pencil_poles` resolves singular values down to about sqrt(eps) = 1.5e-8.
+SINGULAR_FLOOR = 1e-7
+
+#: Factor over the noise plateau of the Hankel singular values (see ``_model_order``).
+NOISE_PLATEAU_FACTOR = 2.0
+
+#: How many distinct pencil modes (strongest first) are tried as the second mode.
+SECOND_MODE_TRIES = 3
+
+#: A second mode whose share of the signal energy is below this is "absent": one-mode fit.
+ABSENT_MODE_ENERGY = 1e-6
+
+#: A mode completing less than half a cycle over the record is not an oscillation: it cannot
+#: be "the longer-period motion" whose B the paper reads (it is a drift, offset or fast
+#: aperiodic transient, fitted with w = 0).
+MIN_HALF_CYCLES = 1.0
+
+#: Two modes are distinct only if their frequencies lie at least this fraction of the
+#: record's frequency resolution 2 pi / T apart (two aperiodic modes: their decay rates).
+#: A second pencil pole at the same frequency is the signature of a non-linear term (the
+#: cubic term of C_A cos^2 alpha decays like e^{3Bt}), which eq (28) cannot represent:
+#: fitting it as a second mode splits one motion into two ill-conditioned halves.
+DISTINCT_MODE_FRACTION = 0.25
+
+#: Levenberg-Marquardt evaluation budget per start (a good start converges in 10-30).
+MAX_EVALUATIONS = 200
+
+#: Relative non-uniformity of the time step above which the pencil works on a resampled grid.
+UNIFORM_STEP_RTOL = 1e-6
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """Result of :func:`fit_decay`; NaN where a quantity does not exist.
+
+    Attributes
+    ----------
+    b1_per_s, omega1_rad_s, a1, phi1
+        Decay constant [1/s] (positive = growing, the paper's sign), angular frequency
+        [rad/s], amplitude [deg] and phase [rad] of mode 1, the lower-frequency mode.
+    b2_per_s, omega2_rad_s, a2, phi2
+        The same for mode 2 (NaN for a one-mode fit).
+    b_long_per_s
+        B of the lower-frequency *oscillatory* mode: the paper's stability measure.
+    r2
+        Coefficient of determination of the fit over all samples.
+    accepted
+        Whether the fit counts: R^2 above the threshold and an oscillatory mode found.
+    reason
+        Why it does not count ("" when accepted).
+    n_modes
+        Number of fitted modes (0 when no fit was possible, 1 or 2).
+    offset_deg
+        Fitted constant term [deg] (0 unless ``fit_decay(..., offset=True)``).
+    rmse_deg
+        Root-mean-square residual [deg].
+    """
+
+    b1_per_s: float
+    omega1_rad_s: float
+    a1: float
+    phi1: float
+    b2_per_s: float
+    omega2_rad_s: float
+    a2: float
+    phi2: float
+    b_long_per_s: float
+    r2: float
+    accepted: bool
+    reason: str
+    n_modes: int
+    offset_deg: float = 0.0
+    rmse_deg: float = math.nan
+
+    def as_dict(self) -> dict:
+        """JSON-ready dict (the CLI keys first); NaN becomes None."""
+        values = asdict(self)
+        keys = ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s", "r2",
+                "accepted", "reason")
+        ordered = {key: values.pop(key) for key in keys}
+        ordered.update(values)
+        return {key: (None if isinstance(value, float) and not math.isfinite(value) else value)
+                for key, value in ordered.items()}
+
+    def model(self, time_s) -> np.ndarray:
+        """Evaluate the fitted eq (28) (plus offset) at ``time_s`` [deg]."""
+        time = np.asarray(time_s, dtype=float)
+        total = np.full_like(time, self.offset_deg if math.isfinite(self.offset_deg) else 0.0)
+        for a, b, omega, phi in ((self.a1, self.b1_per_s, self.omega1_rad_s, self.phi1),
+                                 (self.a2, self.b2_per_s, self.omega2_rad_s, self.phi2)):
+            if math.isfinite(a):
+                total += a * np.exp(b * time) * np.cos(omega * time + phi)
+        return total
+
+
+def _rejected(reason: str, r2: float = math.nan) -> FitResult:
+    nan = math.nan
+    return FitResult(nan, nan, nan, nan, nan, nan, nan, nan, nan, r2, False, reason, 0)
+
+
+# ----------------------------------------------------------------------------- the pencil
+
+
+def _uniform(time: np.ndarray, signal: np.ndarray) -> tuple[float, np.ndarray]:
+    """(step, samples) on a uniform grid: the data itself when already uniform."""
+    steps = np.diff(time)
+    step = float(np.median(steps))
+    if np.max(np.abs(steps - step)) <= UNIFORM_STEP_RTOL * step:
+        return step, signal
+    count = int(round((time[-1] - time[0]) / step)) + 1
+    grid = time[0] + step * np.arange(count)
+    return step, np.interp(grid, time, signal)
+
+
+def _model_order(singular: np.ndarray) -> int:
+    """Number of singular values above the floor and clearly above the noise plateau.
+
+    The noise plateau is the median of the lower half of the spectrum; a signal singular
+    value must exceed it ``NOISE_PLATEAU_FACTOR`` times.  For white noise the largest noise
+    singular value of the (N - L) x (L + 1) Hankel matrix is about
+    (1 + sqrt((L + 1) / (N - L))) times the median, 1.3 for N = 1000, L = 80.  Noiseless
+    data have a plateau at round-off.
+    """
+    plateau = float(np.median(singular[len(singular) // 2:]))
+    floor = max(SINGULAR_FLOOR * singular[0], NOISE_PLATEAU_FACTOR * plateau)
+    return int(min(np.count_nonzero(singular > floor), MAX_PENCIL_POLES))
+
+
+def pencil_poles(signal: np.ndarray, step_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous-time poles s_i and complex residues h_i with y_k ~ sum h_i exp(s_i k dt).
+
+    Notes
+    -----
+    Matrix-pencil method (Hua & Sarkar, IEEE Trans. ASSP 38(5), 1990; Sarkar & Pereira,
+    IEEE Antennas Propag. Mag. 37(1), 1995): SVD of the Hankel matrix, truncation to the
+    model order, poles from the eigenvalues of the shifted right-singular-vector pencil,
+    residues by linear least squares on the Vandermonde matrix.
+    """
+    n = signal.size
+    columns = max(2, min(n // 3, MAX_PENCIL_COLUMNS))
+    hankel = np.lib.stride_tricks.sliding_window_view(signal, columns + 1)
+    # Right singular vectors from the small Gram matrix: a tall SVD is slow under threaded
+    # BLAS on a busy machine, and the lost accuracy (singular values below sqrt(eps) of the
+    # largest) only concerns modes far weaker than any eq-28 fit keeps.
+    gram = hankel.T @ hankel
+    eigenvalues, vectors = np.linalg.eigh(gram)
+    order_index = np.argsort(eigenvalues)[::-1]
+    singular = np.sqrt(np.clip(eigenvalues[order_index], 0.0, None))
+    order = _model_order(singular)
+    if order == 0:
+        return np.empty(0, complex), np.empty(0, complex)
+    v = vectors[:, order_index[:order]]
+    z = np.linalg.eigvals(np.linalg.lstsq(v[:-1], v[1:], rcond=None)[0]).astype(complex)
+    # Drop vanishing poles and spurious ones growing more than e^MAX_GROWTH over the record
+    # (their powers would overflow the Vandermonde matrix).
+    z = z[np.isfinite(z) & (np.abs(z) > 1e-12)]
+    z = z[np.log(np.abs(z)) * (n - 1) <= MAX_GROWTH]
+    if z.size == 0:
+        return np.empty(0, complex), np.empty(0, complex)
+    vandermonde = z[None, :] ** np.arange(n)[:, None]
+    residues = np.linalg.lstsq(vandermonde, signal.astype(complex), rcond=None)[0]
+    return np.log(z) / step_s, residues
+
+
+def _window_energy(b: float, duration: float) -> float:
+    """Integral of e^{2bt} over [0, duration] (exponent clipped to stay finite)."""
+    exponent = min(2.0 * b * duration, 700.0)
+    if abs(exponent) < 1e-9:
+        return duration
+    return math.expm1(exponent) / (2.0 * b)
+
+
+def _distinct(b1: float, w1: float, b2: float, w2: float, resolution: float) -> bool:
+    """Whether two poles b + i w are separable modes: frequencies apart by the resolution,
+    or, for two slow (below-resolution) frequencies, decay rates apart by it."""
+    w1, w2 = abs(w1), abs(w2)
+    if abs(w1 - w2) >= resolution:
+        return True
+    return max(w1, w2) < resolution and abs(b1 - b2) >= resolution
+
+
+def _degenerate(modes, duration: float, resolution: float) -> bool:
+    """A refined two-mode fit that collapsed onto one pole or left one mode negligible."""
+    (b1, w1, c1, s1), (b2, w2, c2, s2) = modes
+    if not _distinct(b1, w1, b2, w2, resolution):
+        return True
+    energies = [(c1 * c1 + s1 * s1) * _window_energy(b1, duration),
+                (c2 * c2 + s2 * s2) * _window_energy(b2, duration)]
+    return min(energies) <= ABSENT_MODE_ENERGY * sum(energies)
+
+
+@dataclass(frozen=True)
+class _Mode:
+    """A starting mode: decay, frequency (0 for an aperiodic pole), cos and sin amplitudes."""
+
+    b: float
+    omega: float
+    c: float
+    s: float
+    energy: float
+
+
+def _modes_from_poles(poles, residues, duration: float) -> list[_Mode]:
+    """Real modes of the pencil (conjugate pairs merged), strongest first."""
+    modes = []
+    for pole, residue in zip(poles, residues, strict=True):
+        if pole.imag < -1e-9 * max(1.0, abs(pole)):
+            continue  # the conjugate of a pole kept below
+        b, omega = float(pole.real), abs(float(pole.imag))
+        if omega * duration < 1e-6:  # real pole: h exp(b t)
+            c, s = float(residue.real), 0.0
+            omega = 0.0
+        else:  # h e^{st} + conj  = 2 Re(h) e^{bt} cos(wt) - 2 Im(h) e^{bt} sin(wt)
+            c, s = 2.0 * float(residue.real), -2.0 * float(residue.imag)
+        modes.append(_Mode(b, omega, c, s, (c * c + s * s) * _window_energy(b, duration)))
+    return sorted(modes, key=lambda mode: -mode.energy)
+
+
+# ----------------------------------------------------------------------------- least squares
+
+
+def _unpack(params: np.ndarray, kinds: tuple[bool, ...]):
+    """Yield (b, omega, c, s) per mode; ``kinds`` says which modes oscillate."""
+    index = 0
+    for oscillating in kinds:
+        if oscillating:
+            yield params[index], params[index + 1], params[index + 2], params[index + 3]
+            index += 4
+        else:
+            yield params[index], 0.0, params[index + 1], 0.0
+            index += 2
+
+
+def _residual_and_jacobian(time, signal, kinds, offset):
+    def envelope(b):
+        return np.exp(np.clip(b * time, -MAX_GROWTH * 10.0, MAX_GROWTH))
+
+    def residual(params):
+        total = np.full_like(time, params[-1] if offset else 0.0)
+        for b, omega, c, s in _unpack(params, kinds):
+            decay = envelope(b)
+            total += decay * (c * np.cos(omega * time) + s * np.sin(omega * time))
+        return total - signal
+
+    def jacobian(params):
+        columns = []
+        for (b, omega, c, s), oscillating in zip(_unpack(params, kinds), kinds,
+                                                 strict=True):
+            decay = envelope(b)
+            cos, sin = np.cos(omega * time), np.sin(omega * time)
+            value = decay * (c * cos + s * sin)
+            columns.append(time * value)
+            if oscillating:
+                columns.append(time * decay * (-c * sin + s * cos))
+                columns.extend((decay * cos, decay * sin))
+            else:
+                columns.append(decay)
+        if offset:
+            columns.append(np.ones_like(time))
+        return np.column_stack(columns)
+
+    return residual, jacobian
+
+
+def _least_squares(time, signal, start: list[_Mode], constant: float | None):
+    """Refine the starting modes (and the offset from ``constant``, None: no offset term);
+    returns (modes as (b, w, c, s), offset, residual)."""
+    offset = constant is not None
+    kinds = tuple(mode.omega > 0.0 for mode in start)
+    params = []
+    for mode in start:
+        params += [mode.b, mode.omega, mode.c, mode.s] if mode.omega > 0.0 else [mode.b, mode.c]
+    if offset:
+        params.append(constant)
+    residual, jacobian = _residual_and_jacobian(time, signal, kinds, offset)
+    with np.errstate(over="ignore", invalid="ignore"):
+        solution = least_squares(residual, np.asarray(params, float), jac=jacobian,
+                                 method="lm", x_scale="jac", xtol=1e-12, ftol=1e-12,
+                                 gtol=1e-12, max_nfev=MAX_EVALUATIONS)
+    modes = [tuple(float(v) for v in mode) for mode in _unpack(solution.x, kinds)]
+    return modes, (float(solution.x[-1]) if offset else 0.0), solution.fun
+
+
+# ----------------------------------------------------------------------------- public
+
+
+def fit_decay(time_s, alpha_deg, *, r2_threshold: float = PAPER_R2_THRESHOLD,
+              offset: bool = False) -> FitResult:
+    """Fit eq (28) to an angle-of-attack history and report the long-period decay constant.
+
+    Parameters
+    ----------
+    time_s
+        Sample times [s], strictly increasing (uniform or nearly so; a simulation's
+        appended stopping point is fine).
+    alpha_deg
+        Aeroshell angle of attack [deg] at those times.
+    r2_threshold
+        A fit is accepted only with R^2 strictly above this (paper: 0.99).
+    offset
+        Also fit a constant term.  Off by default: the constant-velocity trim of the
+        axisymmetric vehicle is alpha = 0, and subtracting the sample mean instead would
+        bias B (a decaying oscillation has a non-zero mean over a finite record).  A real
+        offset or drift is otherwise picked up as an aperiodic (w = 0) mode.
+
+    Returns
+    -------
+    FitResult
+        Never raises for a bad signal: a short, flat, non-finite or non-monotonic-time
+        record, a failed optimisation or R^2 at or below the threshold give
+        ``accepted=False`` with the reason.
+
+    Notes
+    -----
+    1. Matrix pencil (:func:`pencil_poles`) on the samples (linearly resampled to a uniform
+       grid only if the time step varies) gives poles and residues; conjugate pairs are
+       merged into real modes and ranked by their energy over the record.
+    2. The strongest mode and a second one (3.) are refined by Levenberg-Marquardt on all
+       samples, each mode as
+       e^{Bt}(c cos wt + s sin wt) (linear in c, s, so no phase wrapping); A = hypot(c, s),
+       phi = atan2(-s, c).  Real (aperiodic) pencil poles are fitted with w fixed at 0.
+    3. The second mode is the best (least residual) of up to ``SECOND_MODE_TRIES`` pencil
+       modes distinct from the first (``DISTINCT_MODE_FRACTION``).  One mode only when no
+       distinct second mode carries ``ABSENT_MODE_ENERGY`` of the energy, or when every
+       two-mode refinement collapses onto one pole or leaves a mode negligible.
+    4. Mode 1 is the lower-frequency mode; ``b_long_per_s`` is B of the lower-frequency mode
+       among those completing at least half a cycle over the record (an aperiodic
+       component is not "the longer period motion" of Sec. III.B).
+    """
+    checks.in_range("r2_threshold", r2_threshold, 0.0, 1.0)
+    problem, time, signal = _checked_signal(time_s, alpha_deg)
+    if problem:
+        return _rejected(problem)
+    # Work on alpha / max|alpha| from t = 0: scale-free and well conditioned.
+    scale = float(np.max(np.abs(signal)))
+    unit = signal / scale
+    t0 = float(time[0])
+    local = time - t0
+    duration = float(local[-1])
+    resolution = DISTINCT_MODE_FRACTION * 2.0 * math.pi / duration
+    step, uniform = _uniform(local, unit)
+    try:
+        poles, residues = pencil_poles(uniform, step)
+    except np.linalg.LinAlgError as error:
+        return _rejected(f"matrix pencil failed: {error}")
+    start = _modes_from_poles(poles, residues, duration)
+    constant = None
+    if offset:  # poles at s ~ 0 (a constant) start the offset term, not a mode
+        steady = [m for m in start if m.omega == 0.0 and abs(m.b) < resolution]
+        constant = sum(m.c for m in steady)
+        start = [m for m in start if m not in steady]
+    if not start:
+        return _rejected("matrix pencil found no signal poles")
+    best = _best_fit(local, unit, start, constant, resolution)
+    if best is None:
+        return _rejected("least-squares refinement failed")
+    return _result(*best, scale=scale, t0=t0, duration=duration, samples=signal.size,
+                   r2_threshold=r2_threshold)
+
+
+def _checked_signal(time_s, alpha_deg) -> tuple[str, np.ndarray, np.ndarray]:
+    """("" or the reason the record cannot be fitted, time, alpha) as float arrays."""
+    empty = np.empty(0)
+    try:
+        time = np.asarray(time_s, dtype=float)
+        signal = np.asarray(alpha_deg, dtype=float)
+    except (TypeError, ValueError):
+        return "time and alpha must be numeric arrays", empty, empty
+    if time.ndim != 1 or signal.shape != time.shape:
+        return (f"time and alpha must be 1-D of equal length; got shapes {time.shape} and "
+                f"{signal.shape}"), empty, empty
+    if time.size < MIN_SAMPLES:
+        return f"too short: {time.size} samples, need at least {MIN_SAMPLES}", empty, empty
+    if not (np.all(np.isfinite(time)) and np.all(np.isfinite(signal))):
+        return "signal or time contains non-finite values", empty, empty
+    if np.any(np.diff(time) <= 0.0):
+        return "time must be strictly increasing", empty, empty
+    scale = float(np.max(np.abs(signal)))
+    if scale == 0.0 or np.ptp(signal) <= 1e-12 * scale:
+        return "flat signal: R^2 is undefined", empty, empty
+    return "", time, signal
+
+
+def _best_fit(time, signal, start: list[_Mode], constant, resolution: float):
+    """Refine [strongest, second] for each candidate second mode, and the strongest alone;
+    keep the least residual among fits that are not degenerate.
+
+    Returns (modes, offset, R^2, SS_res) or None when every refinement failed.
+    """
+    duration = float(time[-1])
+    total_ss = float(np.sum((signal - signal.mean()) ** 2))
+    total_energy = sum(mode.energy for mode in start)
+    seconds = [mode for mode in start[1:]
+               if _distinct(mode.b, mode.omega, start[0].b, start[0].omega, resolution)
+               and mode.energy > ABSENT_MODE_ENERGY * total_energy][:SECOND_MODE_TRIES]
+    best = None
+    for guess in [[start[0], second] for second in seconds] + [start[:1]]:
+        try:
+            modes, fitted_constant, residual = _least_squares(time, signal, guess, constant)
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        ss_res = float(residual @ residual)
+        if not (math.isfinite(ss_res) and all(math.isfinite(v) for m in modes for v in m)):
+            continue
+        if len(guess) == 2 and _degenerate(modes, duration, resolution):
+            continue
+        if best is None or ss_res < best[3]:
+            best = (modes, fitted_constant, 1.0 - ss_res / total_ss, ss_res)
+        if len(guess) == 2 and best[2] > 1.0 - 1e-12:
+            break  # exact two-mode fit: nothing to gain from other starts
+    return best
+
+
+def _at_origin(amplitude: float, b: float, t0: float) -> float:
+    """A e^{-B t0}: the amplitude referred to the caller's t = 0 (inf if it overflows)."""
+    exponent = -b * t0
+    return amplitude * math.exp(exponent) if exponent < 700.0 else math.inf
+
+
+def _result(modes, constant, r2, ss_res, *, scale, t0, duration, samples, r2_threshold
+            ) -> FitResult:
+    """The FitResult of refined modes (unit signal, local time) in the caller's units."""
+    reported = []
+    for b, omega, c, s in modes:
+        # e^{B(t - t0)} (c cos w(t - t0) + s sin w(t - t0)) = A e^{Bt} cos(|w| t + phi)
+        s_signed = s if omega >= 0 else -s
+        phase = math.atan2(-s_signed, c) - abs(omega) * t0
+        reported.append((b, abs(omega), _at_origin(scale * math.hypot(c, s), b, t0),
+                         math.remainder(phase, 2.0 * math.pi)))
+    reported.sort(key=lambda mode: mode[1])
+    oscillating = [m for m in reported if m[1] * duration >= MIN_HALF_CYCLES * math.pi]
+    b_long = oscillating[0][0] if oscillating else math.nan
+    nan4 = (math.nan,) * 4
+    (b1, w1, a1, p1), (b2, w2, a2, p2) = reported[0], reported[1] if len(reported) > 1 else nan4
+    if not oscillating:
+        reason = "no oscillatory mode: the record holds less than half a cycle of any mode"
+    elif not r2 > r2_threshold:
+        reason = f"R^2 = {r2:.6f} is not above the threshold {r2_threshold}"
+    else:
+        reason = ""
+    return FitResult(
+        b1_per_s=b1, omega1_rad_s=w1, a1=a1, phi1=p1,
+        b2_per_s=b2, omega2_rad_s=w2, a2=a2, phi2=p2,
+        b_long_per_s=b_long, r2=float(r2), accepted=reason == "", reason=reason,
+        n_modes=len(reported), offset_deg=scale * constant,
+        rmse_deg=scale * math.sqrt(ss_res / samples),
+    )

@@ -1,0 +1,250 @@
+"""The eq-28 fit: exact recovery of synthetic two-mode signals, noise, fallbacks, refusals."""
+
+import json
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from iadsim.analysis.fit import FitResult, fit_decay, pencil_poles
+from iadsim.errors import InputError
+
+TIME = np.linspace(0.0, 5.0, 1001)  # the paper's 5 s constant-velocity record at 200 /s
+
+
+def signal(time, modes):
+    """sum A e^{B t} cos(w t + phi) for modes given as (A, B, w, phi)."""
+    return sum(a * np.exp(b * time) * np.cos(w * time + phi) for a, b, w, phi in modes)
+
+
+def fitted(result: FitResult):
+    modes = [(result.a1, result.b1_per_s, result.omega1_rad_s, result.phi1)]
+    if result.n_modes == 2:
+        modes.append((result.a2, result.b2_per_s, result.omega2_rad_s, result.phi2))
+    return modes
+
+
+def assert_modes(result, truth, *, b_tol, omega_tol, amp_rtol, phase_tol=None):
+    """Compare fitted modes with the truth, both sorted by frequency (mode 1 is lower)."""
+    truth = sorted(truth, key=lambda m: m[2])
+    got = fitted(result)
+    assert len(got) == len(truth)
+    for (a, b, w, phi), (a0, b0, w0, phi0) in zip(got, truth, strict=True):
+        assert b == pytest.approx(b0, abs=b_tol)
+        assert w == pytest.approx(w0, abs=omega_tol)
+        assert a == pytest.approx(a0, rel=amp_rtol)
+        if phase_tol is not None:
+            assert math.remainder(phi - phi0, 2 * math.pi) == pytest.approx(0.0, abs=phase_tol)
+
+
+TWO_MODE_CASES = {
+    # (A, B [1/s], omega [rad/s], phi [rad]) per mode
+    "separated": [(4.0, -0.3, 10.0, 0.2), (1.0, -2.0, 40.0, 1.0)],
+    "close frequencies": [(4.0, -0.1, 10.0, 0.2), (2.0, -0.3, 11.0, 1.0)],
+    "growing long mode": [(2.0, 0.3, 8.0, -0.4), (1.0, -0.5, 30.0, 1.0)],
+    "growing short mode": [(3.0, -0.2, 6.0, 0.0), (0.5, 0.15, 25.0, 2.5)],
+    "equal amplitudes": [(1.0, -0.05, 11.0, 0.0), (1.0, -0.4, 17.0, -2.0)],
+}
+
+
+@pytest.mark.parametrize("name", TWO_MODE_CASES)
+def test_noiseless_two_modes_recovered_exactly(name):
+    truth = TWO_MODE_CASES[name]
+    result = fit_decay(TIME, signal(TIME, truth))
+    assert result.accepted and result.reason == ""
+    assert result.n_modes == 2
+    assert_modes(result, truth, b_tol=1e-8, omega_tol=1e-8, amp_rtol=1e-8, phase_tol=1e-8)
+    assert result.r2 > 1.0 - 1e-14
+    lower = min(truth, key=lambda m: m[2])
+    assert result.b_long_per_s == pytest.approx(lower[1], abs=1e-8)
+
+
+def test_aperiodic_component_is_not_the_long_period_mode():
+    # A fast real exponential (an overdamped hinge mode) plus the pitch oscillation: the
+    # real mode has the lower "frequency" (0) but B must be the oscillation's.
+    time, truth = TIME, [(4.0, -0.4, 10.4, 0.0)]
+    alpha = signal(time, truth) + 0.3 * np.exp(-23.0 * time)
+    result = fit_decay(time, alpha)
+    assert result.n_modes == 2
+    assert result.omega1_rad_s == 0.0 and result.b1_per_s == pytest.approx(-23.0, rel=1e-8)
+    assert result.b_long_per_s == pytest.approx(-0.4, abs=1e-10)
+
+
+def test_one_mode_fallback():
+    truth = [(5.0, 0.03, 11.2, 0.0)]
+    result = fit_decay(TIME, signal(TIME, truth))
+    assert result.n_modes == 1 and result.accepted
+    assert_modes(result, truth, b_tol=1e-10, omega_tol=1e-10, amp_rtol=1e-10, phase_tol=1e-9)
+    assert all(math.isnan(v) for v in (result.b2_per_s, result.omega2_rad_s, result.a2,
+                                        result.phi2))
+    assert result.b_long_per_s == pytest.approx(0.03, abs=1e-10)
+
+
+@pytest.mark.parametrize("epsilon", [1e-3, 1e-2, 5e-2])
+def test_same_frequency_cubic_term_does_not_split_the_mode(epsilon):
+    # A cubic non-linearity adds a component at the same frequency decaying as e^{3Bt}:
+    # it must not be fitted as a separate "lower-frequency" mode with B = 3B.
+    truth = [(5.0, -0.2, 11.2, 0.0), (5.0 * epsilon, -0.6, 11.19, 1.5)]
+    result = fit_decay(TIME, signal(TIME, truth))
+    assert result.n_modes == 1
+    assert result.b_long_per_s == pytest.approx(-0.2, rel=0.02)
+
+
+#: Bounds on the second mode's (B [1/s], omega [rad/s]) errors under the noise below, about
+#: 5 standard deviations of 60 seeds: the fast-decaying (B = -2) mode of "separated" lives
+#: 0.5 s and is known less well (std 0.04) than the others (std <= 0.006).
+SECOND_MODE_TOLERANCE = {"separated": 0.2, "close frequencies": 0.03, "growing long mode": 0.03}
+
+
+@pytest.mark.parametrize("name", SECOND_MODE_TOLERANCE)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_noisy_two_modes_within_tolerance(name, seed):
+    # White noise of 0.05 deg on a ~4 deg signal (1.25 %).  Over 60 seeds the long mode's B
+    # and omega errors have std <= 1.8e-3 and amplitude <= 0.5 %: bounds are ~5 sigma.
+    truth = TWO_MODE_CASES[name]
+    second = SECOND_MODE_TOLERANCE[name]
+    noise = np.random.default_rng(seed).normal(0.0, 0.05, TIME.size)
+    result = fit_decay(TIME, signal(TIME, truth) + noise)
+    assert result.accepted and result.n_modes == 2
+    (a1, b1, w1, _), (a2, b2, w2, _) = sorted(truth, key=lambda m: m[2])
+    assert result.b1_per_s == pytest.approx(b1, abs=0.01)
+    assert result.omega1_rad_s == pytest.approx(w1, abs=0.01)
+    assert result.a1 == pytest.approx(a1, rel=0.03)
+    assert result.b2_per_s == pytest.approx(b2, abs=second)
+    assert result.omega2_rad_s == pytest.approx(w2, abs=second)
+    assert result.a2 == pytest.approx(a2, rel=0.08)
+    # R^2 is limited by the noise: 1 - sigma^2 / var(signal)
+    expected = 1.0 - 0.05**2 / np.var(signal(TIME, truth))
+    assert result.r2 == pytest.approx(expected, abs=3e-3)
+
+
+@settings(max_examples=40, deadline=None)
+@given(b=st.floats(-0.8, 0.4), omega=st.floats(3.0, 40.0), phi=st.floats(-3.0, 3.0),
+       amplitude=st.floats(0.1, 20.0), t0=st.floats(0.0, 50.0))
+def test_any_single_mode_recovered(b, omega, phi, amplitude, t0):
+    # Arbitrary time origin: a, phi are reported for e^{B t} cos(w t + phi) in the caller's t.
+    time = t0 + TIME
+    alpha = amplitude * np.exp(b * time) * np.cos(omega * time + phi)
+    result = fit_decay(time, alpha)
+    assert result.accepted
+    assert result.b_long_per_s == pytest.approx(b, abs=1e-7)
+    assert result.omega1_rad_s == pytest.approx(omega, abs=1e-7)
+    np.testing.assert_allclose(result.model(time), alpha, atol=1e-6 * np.abs(alpha).max())
+
+
+def test_non_uniform_last_sample_is_fitted():
+    # simulate() appends the exact stopping point after the regular grid
+    time = np.append(TIME[:-1], 4.99731)
+    truth = TWO_MODE_CASES["separated"]
+    result = fit_decay(time, signal(time, truth))
+    assert_modes(result, truth, b_tol=1e-8, omega_tol=1e-8, amp_rtol=1e-8)
+
+
+def test_three_equal_modes_are_refused_with_reason():
+    truth = [(1.0, 0.0, 8.0, 0.0), (1.0, 0.0, 13.0, 1.0), (1.0, 0.0, 21.0, 2.0)]
+    result = fit_decay(TIME, signal(TIME, truth))
+    assert not result.accepted
+    assert result.r2 <= 0.99
+    assert "R^2" in result.reason and "0.99" in result.reason
+
+
+def test_threshold_is_strict_and_configurable():
+    truth = TWO_MODE_CASES["separated"]
+    alpha = signal(TIME, truth) + np.random.default_rng(3).normal(0.0, 0.5, TIME.size)
+    result = fit_decay(TIME, alpha)
+    assert 0.8 < result.r2 < 0.99 and not result.accepted
+    assert fit_decay(TIME, alpha, r2_threshold=0.8).accepted
+
+
+def test_pure_noise_is_not_accepted():
+    result = fit_decay(TIME, np.random.default_rng(0).normal(0.0, 1.0, TIME.size))
+    assert not result.accepted and result.reason
+
+
+def test_monotonic_record_has_no_long_period_mode():
+    result = fit_decay(TIME, 5.0 * np.exp(0.4 * TIME))
+    assert not result.accepted and "oscillatory" in result.reason
+    assert math.isnan(result.b_long_per_s)
+
+
+@pytest.mark.parametrize("time, alpha, words", [
+    (TIME[:10], np.cos(TIME[:10]), "too short"),
+    (TIME, np.full(TIME.size, 2.0), "flat"),
+    (TIME, np.zeros(TIME.size), "flat"),
+    (TIME, np.where(TIME > 2, np.nan, np.cos(TIME)), "non-finite"),
+    (TIME[::-1], np.cos(TIME), "increasing"),
+    (TIME, np.cos(TIME[:-1]), "equal length"),
+    (TIME, "not a signal", "numeric"),
+])
+def test_bad_signals_return_a_reason_and_never_raise(time, alpha, words):
+    result = fit_decay(time, alpha)
+    assert not result.accepted
+    assert words in result.reason
+    assert result.n_modes == 0 and math.isnan(result.b_long_per_s)
+
+
+@settings(max_examples=60, deadline=None)
+@given(values=st.lists(st.floats(-1e200, 1e200) | st.sampled_from([math.nan, math.inf]),
+                       min_size=0, max_size=120),
+       step=st.floats(1e-6, 10.0))
+def test_arbitrary_records_never_raise(values, step):
+    alpha = np.asarray(values, dtype=float)
+    result = fit_decay(step * np.arange(alpha.size), alpha)
+    assert isinstance(result.accepted, bool) and isinstance(result.reason, str)
+    assert result.accepted == (result.reason == "")
+    json.dumps(result.as_dict(), allow_nan=False)
+
+
+@pytest.mark.parametrize("factor", [1e-200, 1e-6, 1e6, 1e200])
+def test_fit_is_scale_free(factor):
+    truth = TWO_MODE_CASES["close frequencies"]
+    reference = fit_decay(TIME, signal(TIME, truth))
+    scaled = fit_decay(TIME, factor * signal(TIME, truth))
+    assert scaled.b_long_per_s == pytest.approx(reference.b_long_per_s, rel=1e-9)
+    assert scaled.a2 == pytest.approx(factor * reference.a2, rel=1e-9)
+    assert scaled.r2 == pytest.approx(reference.r2, abs=1e-12)
+
+
+def test_offset_option_fits_a_trim_offset():
+    truth = [(3.0, -0.3, 10.0, 0.2)]
+    alpha = signal(TIME, truth) + 0.7
+    result = fit_decay(TIME, alpha, offset=True)
+    assert result.offset_deg == pytest.approx(0.7, abs=1e-9)
+    assert result.b_long_per_s == pytest.approx(-0.3, abs=1e-9)
+
+
+def test_as_dict_has_the_cli_keys_and_is_strict_json():
+    result = fit_decay(TIME, signal(TIME, [(5.0, 0.03, 11.2, 0.0)]))
+    data = result.as_dict()
+    keys = ["b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s", "r2",
+            "accepted", "reason"]
+    assert list(data)[:8] == keys
+    assert data["b2_per_s"] is None  # NaN -> null
+    json.dumps(data, allow_nan=False)
+
+
+def test_r2_threshold_is_validated():
+    with pytest.raises(InputError, match="r2_threshold"):
+        fit_decay(TIME, np.cos(TIME), r2_threshold=1.5)
+
+
+def test_pencil_poles_of_a_known_signal():
+    step = TIME[1] - TIME[0]
+    poles, residues = pencil_poles(signal(TIME, [(2.0, -0.5, 12.0, 0.3)]), step)
+    upper = poles[np.argmax(poles.imag)]
+    assert upper == pytest.approx(complex(-0.5, 12.0), abs=1e-9)
+    assert 2 * abs(residues[np.argmax(poles.imag)]) == pytest.approx(2.0, rel=1e-9)
+
+
+def test_fit_is_fast_enough_for_sweeps():
+    alpha = signal(TIME, TWO_MODE_CASES["separated"])
+    fit_decay(TIME, alpha)
+    start = time.perf_counter()
+    for _ in range(5):
+        fit_decay(TIME, alpha)
+    per_fit = (time.perf_counter() - start) / 5
+    # ~5-15 ms single-threaded; the bound leaves room for a loaded, BLAS-threaded machine
+    assert per_fit < 0.5
