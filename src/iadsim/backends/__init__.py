@@ -1,0 +1,109 @@
+"""Compiled batched backends.
+
+:mod:`iadsim.backends.jax_backend` (JAX + diffrax) imports JAX and enables float64 when it
+is imported; this package module does not, so the core package and the sweep spec stay
+importable without JAX.  The backend's options live here for the same reason.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from iadsim import checks
+from iadsim.errors import InputError
+
+EXPLICIT = ("tsit5", "dopri5", "dopri8")
+IMPLICIT = ("kvaerno3", "kvaerno4", "kvaerno5")
+SOLVERS = EXPLICIT + IMPLICIT + ("auto",)
+
+#: Termination codes, in the vocabulary of :class:`iadsim.Trajectory`.
+TERMINATIONS = ("duration", "mach", "alpha", "alpha_iad", "solver-failure")
+#: Status codes.
+STATUSES = ("success", "failed")
+
+
+@dataclass(frozen=True)
+class BackendOptions:
+    """Settings of the batched solver.
+
+    Parameters
+    ----------
+    solver
+        'auto': ``soft_solver`` for cases whose Jacobian spectral radius at t = 0 is below
+        ``stiff_radius_per_s``, ``stiff_solver`` above; or one solver for every case.
+    soft_solver, stiff_solver
+        The two solvers of 'auto'.
+    rtol
+        Relative tolerance.
+    atol_angle_rad, atol_rate_rad_s, atol_speed_m_s, atol_position_m
+        Absolute tolerances by kind of state component: pitch angles; pitch rates; u, w;
+        altitude and downrange.
+    samples_per_s
+        Rate of the output grid ``linspace(0, duration, ceil(duration * rate) + 1)`` -- the
+        grid of the SciPy path's ``t_eval``.
+    max_steps
+        A case gives up (status 'failed', termination 'solver-failure') after this many
+        steps in one output segment.
+    stiff_radius_per_s
+        Threshold of 'auto' [1/s].  An explicit step costs ~1/6 of an implicit one here and
+        Tsit5 is stable up to |lambda| dt ~ 3.3, so explicit wins below ~1000 1/s.
+    implicit_pcoeff, implicit_icoeff
+        PID step-size coefficients for the implicit solver (a PI controller halves the
+        rejected steps of the stiff cases against the default I controller).
+
+    Notes
+    -----
+    The defaults keep the largest |alpha| difference from the SciPy reference (LSODA,
+    rtol 1e-8, atol 1e-10) below ~5e-4 deg over the paper's map (tests/validation).
+    """
+
+    solver: str = "auto"
+    soft_solver: str = "tsit5"
+    stiff_solver: str = "kvaerno5"
+    rtol: float = 1e-6
+    atol_angle_rad: float = 1e-7
+    atol_rate_rad_s: float = 1e-6
+    atol_speed_m_s: float = 1e-4
+    atol_position_m: float = 1e-2
+    samples_per_s: float = 200.0
+    max_steps: int = 200_000
+    stiff_radius_per_s: float = 1000.0
+    implicit_pcoeff: float = 0.3
+    implicit_icoeff: float = 0.4
+
+    def __post_init__(self) -> None:
+        checks.one_of("solver", self.solver, SOLVERS)
+        checks.one_of("soft_solver", self.soft_solver, EXPLICIT + IMPLICIT)
+        checks.one_of("stiff_solver", self.stiff_solver, EXPLICIT + IMPLICIT)
+        checks.in_range("rtol", self.rtol, 1e-13, 1e-2)
+        for name in ("atol_angle_rad", "atol_rate_rad_s", "atol_speed_m_s", "atol_position_m",
+                     "stiff_radius_per_s"):
+            checks.positive(name, getattr(self, name))
+        checks.in_range("samples_per_s", self.samples_per_s, 1e-3, 1e5)
+        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or \
+                self.max_steps < 10:
+            raise InputError("max_steps", "be an integer >= 10", self.max_steps)
+        checks.in_range("implicit_pcoeff", self.implicit_pcoeff, 0.0, 1.0)
+        checks.in_range("implicit_icoeff", self.implicit_icoeff, 0.0, 1.0)
+
+    def atol_vector(self) -> np.ndarray:
+        """Absolute tolerance per state component (:data:`iadsim.dynamics.STATE_NAMES`)."""
+        return np.array([self.atol_speed_m_s, self.atol_speed_m_s, self.atol_rate_rad_s,
+                         self.atol_rate_rad_s, self.atol_angle_rad, self.atol_angle_rad,
+                         self.atol_position_m, self.atol_position_m])
+
+    def solver_for(self, radius_per_s: float) -> str:
+        """The solver 'auto' picks for a case of this spectral radius."""
+        if self.solver != "auto":
+            return self.solver
+        return self.stiff_solver if radius_per_s > self.stiff_radius_per_s \
+            else self.soft_solver
+
+
+def output_times(duration_s: float, samples_per_s: float) -> np.ndarray:
+    """The output grid: identical to the SciPy path's ``t_eval`` for the same rate."""
+    samples = max(int(math.ceil(duration_s * samples_per_s)), 1)
+    return np.linspace(0.0, duration_s, samples + 1)
+
+

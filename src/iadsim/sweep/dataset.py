@@ -1,0 +1,202 @@
+"""Sweep results as an :class:`xarray.Dataset`: one dimension per swept parameter.
+
+Every variable has ``units`` (where it has any) and ``long_name`` attributes; the global
+attributes hold the spec (JSON and TOML), its content hash, the resolved first case (every
+physical value of vehicle, environment and case), and the package versions.  No wall-clock
+time is recorded, so an interrupted-and-resumed sweep gives an identical dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from iadsim import __version__
+from iadsim.sweep.spec import SweepSpec, dimension_name, parameter_attributes
+
+#: Per-case result variables: name -> (kind, units or None, long name).  kind: 'f' float,
+#: 'i' integer, 'b' boolean, 's' string.
+RESULTS = {
+    "b1_per_s": ("f", "1/s", "fitted decay constant B1 of mode 1 (lower frequency), eq 28"),
+    "omega1_rad_s": ("f", "rad/s", "fitted angular frequency of mode 1"),
+    "b2_per_s": ("f", "1/s", "fitted decay constant B2 of mode 2"),
+    "omega2_rad_s": ("f", "rad/s", "fitted angular frequency of mode 2"),
+    "b_long_per_s": ("f", "1/s", "fitted B of the lower-frequency oscillatory mode (paper's B)"),
+    "r2": ("f", "1", "coefficient of determination of the eq-28 fit"),
+    "fit_accepted": ("b", None, "fit counts (R^2 > 0.99 and an oscillatory mode found)"),
+    "fit_reason": ("s", None, "why the fit does not count ('' when accepted)"),
+    "linear_decay_per_s": ("f", "1/s", "Re(lambda) of the linearised mode matching the fitted "
+                           "omega (aeroshell-pitch mode when there is no fitted omega)"),
+    "linear_omega_rad_s": ("f", "rad/s", "|Im(lambda)| of that linearised mode"),
+    "linear_mode_kind": ("s", None, "kind of that linearised mode"),
+    "regime": ("s", None, "stability regime: divergent, stable or dynamically-unstable "
+               "(docs/analysis.md amplitude measure)"),
+    "start_amplitude_deg": ("f", "deg", "oscillation amplitude at the start (regime measure)"),
+    "end_amplitude_deg": ("f", "deg", "oscillation amplitude at the end (regime measure)"),
+    "final_time_s": ("f", "s", "time the run stopped"),
+    "final_mach": ("f", "1", "Mach number where the run stopped"),
+    "final_alpha_deg": ("f", "deg", "aeroshell angle of attack where the run stopped"),
+    "max_abs_alpha_deg": ("f", "deg", "largest |alpha| of the aeroshell over the run"),
+    "termination": ("s", None, "stop reason: mach, alpha, alpha_iad, duration or "
+                    "solver-failure"),
+    "status": ("s", None, "solver status: success or failed"),
+    "message": ("s", None, "solver message of a failed case ('' otherwise)"),
+    "solver": ("s", None, "diffrax solver that integrated the case"),
+    "num_steps": ("i", "1", "solver steps (accepted and rejected)"),
+    "num_rejected": ("i", "1", "rejected solver steps"),
+    "spectral_radius_per_s": ("f", "1/s", "largest |eigenvalue| of the Jacobian at t = 0 "
+                              "(stiffness; selects the solver)"),
+}
+
+#: Variables of a linear-only map (modes at the trim, no integration).
+LINEAR_RESULTS = {
+    "linear_decay_per_s": ("f", "1/s", "Re(lambda) of the lowest-frequency oscillatory mode "
+                           "at the trim (the linear counterpart of the fitted B)"),
+    "linear_omega_rad_s": ("f", "rad/s", "|Im(lambda)| of that mode"),
+    "max_decay_per_s": ("f", "1/s", "largest Re(lambda) over all modes"),
+    "spectral_radius_per_s": ("f", "1/s", "largest |eigenvalue| at the trim"),
+}
+MODE_RESULTS = {
+    "mode_decay_per_s": ("f", "1/s", "Re(lambda) of each mode (conjugate pairs once, sorted "
+                         "by frequency then decay as iadsim.analysis.modes)"),
+    "mode_omega_rad_s": ("f", "rad/s", "|Im(lambda)| of each mode"),
+}
+
+_FILL = {"f": np.nan, "i": -1, "b": False, "s": ""}
+
+
+def empty_results(size: int, catalogue: dict = RESULTS) -> dict[str, np.ndarray]:
+    """Arrays to fill, one per variable of ``catalogue``."""
+    out = {}
+    for name, (kind, _, _) in catalogue.items():
+        dtype = {"f": float, "i": np.int64, "b": bool, "s": object}[kind]
+        out[name] = np.full(size, _FILL[kind], dtype=dtype)
+    return out
+
+
+def _attrs(units, long_name) -> dict:
+    attrs = {"long_name": long_name}
+    if units is not None:
+        attrs["units"] = units
+    return attrs
+
+
+def assemble(spec: SweepSpec, results: dict[str, np.ndarray], interface: dict,
+             base_config: dict, catalogue: dict = RESULTS, extra: dict | None = None):
+    """The dataset of a sweep.
+
+    Parameters
+    ----------
+    results
+        Per-case arrays (length ``spec.size``, flat C order) for the ``catalogue``.
+    interface
+        Per-case ``kappa_hat``, ``eta_hat``, ``kappa_nm_per_rad``, ``eta_nms_per_rad``.
+    base_config
+        :func:`iadsim.sweep.cases.describe_base` output.
+    extra
+        Further variables {name: (array of shape spec.shape + (k,), extra dim, attrs)}.
+    """
+    import xarray as xr
+
+    dims, shape = spec.dims, spec.shape
+    data_vars = {}
+    for name, (kind, units, long_name) in catalogue.items():
+        values = np.asarray(results[name]).reshape(shape)
+        if kind == "s":
+            values = values.astype(str)
+        data_vars[name] = (dims, values, _attrs(units, long_name))
+    for name, (values, extra_dim, attrs) in (extra or {}).items():
+        data_vars[name] = (dims + (extra_dim,), values, attrs)
+    coords = {}
+    for axis in spec.axes:
+        values = np.asarray(axis.values, dtype=str if axis.name == "cmq" else float)
+        coords[dimension_name(axis.name)] = (
+            (dimension_name(axis.name),), values,
+            {**parameter_attributes(axis.name), "parameter": axis.name, "scale": axis.scale})
+    if spec.points:
+        coords["point"] = (("point",), np.arange(spec.points[0].size),
+                           {"long_name": "index of a listed point"})
+        for axis in spec.points:
+            values = np.asarray(axis.values, dtype=str if axis.name == "cmq" else float)
+            coords[dimension_name(axis.name)] = (("point",), values,
+                                                 {**parameter_attributes(axis.name),
+                                                  "parameter": axis.name})
+    swept = {axis.name for axis in spec.axes + spec.points}
+    for name, long_name, units in (
+            ("kappa_nm_per_rad", "interface stiffness kappa", "N m/rad"),
+            ("eta_nms_per_rad", "interface damping eta", "N m s/rad"),
+            ("kappa_hat", "non-dimensional interface stiffness (eq 25)", "1"),
+            ("eta_hat", "non-dimensional interface damping (eqs 26-27)", "1")):
+        if name in swept or f"interface.{name}" in swept:
+            continue
+        coords[name] = (dims, np.asarray(interface[name], dtype=float).reshape(shape),
+                        {"long_name": long_name, "units": units})
+    dataset = xr.Dataset(data_vars, coords=coords)
+    dataset.attrs = global_attributes(spec, base_config)
+    return dataset
+
+
+def global_attributes(spec: SweepSpec, base_config: dict) -> dict:
+    import diffrax
+    import jax
+
+    return {
+        "title": f"iadsim sweep, {spec.case} case",
+        "source": f"iadsim {__version__} (JAX {jax.__version__}, diffrax "
+                  f"{diffrax.__version__}, float64)",
+        "iadsim_version": __version__,
+        "case": spec.case,
+        "spec_hash": spec.content_hash(),
+        "spec_json": spec.to_json(),
+        "spec_toml": spec.to_toml(),
+        "base_config_json": json.dumps(base_config, sort_keys=True, default=str),
+        "dimensions": ", ".join(spec.dims),
+        "Conventions": "CF-1.8",
+    }
+
+
+def _atomic_path(path: Path):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(handle)
+    return Path(temp)
+
+
+def write_netcdf(dataset, path: Path | str) -> Path:
+    """Write the dataset to NetCDF-4 (written to a temporary file, then moved in place)."""
+    path = Path(path)
+    temp = _atomic_path(path)
+    try:
+        dataset.to_netcdf(temp, engine="netcdf4")
+        os.replace(temp, path)
+    finally:
+        if temp.exists():
+            temp.unlink()
+    return path
+
+
+def write_csv(dataset, path: Path | str) -> Path:
+    """Flat CSV: one row per case, the coordinates first, then every scalar variable."""
+    path = Path(path)
+    scalar = [name for name, var in dataset.data_vars.items() if "mode" not in var.dims]
+    frame = dataset[scalar].to_dataframe().reset_index()
+    temp = _atomic_path(path)
+    try:
+        frame.to_csv(temp, index=False)
+        os.replace(temp, path)
+    finally:
+        if temp.exists():
+            temp.unlink()
+    return path
+
+
+def read(path: Path | str):
+    """Open a sweep dataset written by :func:`write_netcdf` (loaded into memory)."""
+    import xarray as xr
+
+    with xr.open_dataset(path, engine="netcdf4") as dataset:
+        return dataset.load()

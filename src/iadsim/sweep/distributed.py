@@ -1,0 +1,164 @@
+"""Where chunks run: in this process, in local worker processes, or on a dask cluster.
+
+Every runner has the same three methods -- ``submit(fn, *args)``, ``as_completed(handles)``
+yielding ``(handle, result)``, and ``close(cancel)`` -- and runs the same chunk function on
+the same inputs, so the results do not depend on the runner (tests/integration).
+
+- :class:`SerialRunner`: in this process (one compile, no start-up cost).
+- :class:`ProcessRunner`: ``concurrent.futures.ProcessPoolExecutor`` with the *spawn* start
+  method (JAX is not fork-safe); each worker compiles once and keeps its programs.
+- :class:`DaskRunner`: a ``dask.distributed`` client, to a scheduler address or to a
+  ``LocalCluster`` of worker processes started here.
+
+Worker processes get single-threaded XLA (one core each): parallelism comes from the
+processes, and two processes each spreading over both cores would only contend.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+#: XLA settings for a worker process: one intra-op thread.
+WORKER_XLA_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+def worker_environment() -> dict[str, str]:
+    """Environment variables a worker process needs before it imports JAX."""
+    flags = os.environ.get("XLA_FLAGS", "")
+    if "intra_op_parallelism_threads" not in flags:
+        flags = f"{flags} {WORKER_XLA_FLAGS}".strip()
+    return {"XLA_FLAGS": flags, "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu"),
+            "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def _init_worker(environment: dict[str, str]) -> None:
+    os.environ.update(environment)
+
+
+def default_workers() -> int:
+    """Local worker processes by default: one per core available to this process."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:  # not on Linux
+        return max(os.cpu_count() or 1, 1)
+
+
+class SerialRunner:
+    """Run each chunk in this process when its results are asked for."""
+
+    name = "serial"
+    workers = 1
+
+    def submit(self, fn, *args):
+        return (fn, args)
+
+    def as_completed(self, handles):
+        for handle in handles:
+            fn, args = handle
+            yield handle, fn(*args)
+
+    def close(self, cancel: bool = False) -> None:
+        pass
+
+
+class ProcessRunner:
+    """Local worker processes (spawned)."""
+
+    name = "processes"
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+            initializer=_init_worker, initargs=(worker_environment(),))
+
+    def submit(self, fn, *args):
+        return self._pool.submit(fn, *args)
+
+    def as_completed(self, handles):
+        pending = set(handles)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in done:
+                yield future, future.result()
+
+    def close(self, cancel: bool = False) -> None:
+        self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
+
+
+class DaskRunner:
+    """Chunks as tasks on a ``dask.distributed`` cluster.
+
+    Parameters
+    ----------
+    address
+        Scheduler address (``tcp://host:8786``); None starts a ``LocalCluster`` here.
+    workers
+        Worker processes of that local cluster (one thread each).
+    client
+        An existing ``distributed.Client`` to use instead (not closed by :meth:`close`).
+    """
+
+    name = "dask"
+
+    def __init__(self, address: str | None = None, workers: int | None = None,
+                 client=None) -> None:
+        from distributed import Client, LocalCluster
+
+        self._cluster = None
+        self._own_client = client is None
+        if client is not None:
+            self._client = client
+        elif address is not None:
+            self._client = Client(address)
+        else:
+            environment = worker_environment()
+            self._cluster = LocalCluster(n_workers=workers or default_workers(),
+                                         threads_per_worker=1, processes=True,
+                                         dashboard_address=None, env=environment)
+            self._client = Client(self._cluster)
+        self.workers = len(self._client.scheduler_info().get("workers", {})) or (workers or 1)
+
+    @property
+    def client(self):
+        return self._client
+
+    def submit(self, fn, *args):
+        return self._client.submit(fn, *args, pure=False)
+
+    def as_completed(self, handles):
+        from distributed import as_completed
+
+        yield from as_completed(list(handles), with_results=True)
+
+    def close(self, cancel: bool = False) -> None:
+        if cancel:
+            try:
+                self._client.cancel(list(self._client.futures.values())
+                                    if hasattr(self._client, "futures") else [])
+            except Exception:  # noqa: BLE001 -- best effort while interrupting
+                pass
+        if self._own_client:
+            self._client.close()
+            if self._cluster is not None:
+                self._cluster.close()
+
+
+def make_runner(workers: int | None = None, scheduler: str | None = None,
+                cluster_workers: int | None = None, client=None):
+    """The runner for the options of ``iadsim sweep``.
+
+    ``client`` (a ``distributed.Client``) or ``scheduler`` (an address) or
+    ``cluster_workers`` (a local dask cluster of that many processes) select dask;
+    otherwise ``workers`` local processes (default: one per core), serial for 1.
+    """
+    if client is not None or scheduler is not None or cluster_workers is not None:
+        return DaskRunner(address=scheduler, workers=cluster_workers, client=client)
+    workers = default_workers() if workers is None else workers
+    if workers < 1:
+        from iadsim.errors import InputError
+
+        raise InputError("workers", "be >= 1", workers)
+    return SerialRunner() if workers == 1 else ProcessRunner(workers)

@@ -1,0 +1,437 @@
+"""Run a sweep: plan the chunks, compute the missing ones, store them, assemble the dataset.
+
+``run_sweep(spec, output=...)`` is the entry point.  The steps:
+
+1. **Plan** (:func:`plan_chunks`).  The spectral radius of every case's Jacobian at t = 0
+   picks its solver (``BackendOptions.solver_for``); within a solver the cases are ordered
+   by radius (similar stiffness, similar step counts in one batch) and cut into chunks of
+   ``spec.chunk_size``.  The plan depends on the spec only, and is saved in the store's
+   manifest before anything is computed: a resumed run reuses it verbatim.
+2. **Compute** (:func:`compute_chunk`, the function the workers run).  A chunk is one
+   compiled batched solve of exactly ``chunk_size`` cases (the last chunk of a solver is
+   padded by repeating its last case), then per case the eq-28 fit, the regime and the
+   linearised mode matching the fitted frequency.  A case's numbers depend only on the spec
+   and its chunk, never on the runner or on which chunks ran before: an interrupted and
+   resumed sweep is identical to an uninterrupted one.
+3. **Store** each finished chunk atomically (:mod:`iadsim.sweep.store`).
+4. **Assemble** the :class:`xarray.Dataset` from all chunks (:mod:`iadsim.sweep.dataset`).
+
+JAX is imported only when something is computed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from iadsim.backends import STATUSES, TERMINATIONS
+from iadsim.errors import InputError
+from iadsim.sweep import cases as sweep_cases
+from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep.spec import SweepSpec, from_json
+from iadsim.sweep.store import ChunkStore, default_directory
+
+#: Cases per call when the plan computes spectral radii (bounds memory for big maps).
+PLAN_BLOCK = 8192
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """One compiled batch: which cases, with which solver."""
+
+    index: int
+    solver: str
+    cases: tuple
+
+    def to_dict(self) -> dict:
+        return {"index": self.index, "solver": self.solver, "cases": list(self.cases)}
+
+    @classmethod
+    def from_dict(cls, table: dict) -> Chunk:
+        return cls(int(table["index"]), str(table["solver"]), tuple(int(c) for c in table["cases"]))
+
+
+@dataclass(frozen=True)
+class SweepSummary:
+    """What a run did (printed by the CLI)."""
+
+    cases: int
+    computed_cases: int
+    resumed_cases: int
+    failures: int
+    wall_time_s: float
+    chunks: int
+    runner: str
+    complete: bool
+
+
+# ----------------------------------------------------------------------------- batches
+
+
+def _structure(case):
+    from iadsim.backends.jax_backend import Structure
+
+    return Structure(duration_s=float(case.duration_s), has_mach_stop=case.stop_mach is not None,
+                     has_alpha_stop=case.max_abs_alpha_deg is not None)
+
+
+def build_batch(spec: SweepSpec, indices):
+    """The backend batch of the cases at flat ``indices``, in that order, and their groups.
+
+    Returns
+    -------
+    (batch, groups, where)
+        ``where[i] = (group, position in group)`` of the i-th case.
+    """
+    from iadsim.backends import jax_backend as jb
+    from iadsim.simulate import equations_for
+
+    indices = np.asarray(indices, dtype=np.int64)
+    found = sweep_cases.groups(spec, indices)
+    structures = {_structure(group.case) for group in found}
+    if len(structures) != 1:
+        raise InputError("sweep", "keep the stop rules and duration fixed across the grid",
+                         sorted(map(str, structures)))
+    structure = structures.pop()
+    parts, order, where = [], [], [None] * indices.size
+    for g, group in enumerate(found):
+        eom = equations_for(group.vehicle, group.environment, group.case)
+        batch = jb.broadcast_batch(eom, group.initial_state(), group.case.stop_mach,
+                                   sweep_cases.alpha_limit_rad(group.case), group.indices.size,
+                                   structure)
+        parts.append(jb.with_interface(batch, group.kappa_nm_per_rad, group.eta_nms_per_rad))
+        order.append(group.positions)
+        for p, position in enumerate(group.positions):
+            where[position] = (g, p)
+    batch = jb.concatenate_batches(parts)
+    rows = np.empty(indices.size, dtype=np.int64)
+    rows[np.concatenate(order)] = np.arange(indices.size)
+    return batch.take(rows), found, where
+
+
+def plan_chunks(spec: SweepSpec) -> tuple[list[Chunk], np.ndarray]:
+    """(chunks, spectral radius per case) for ``spec`` (see the module docstring)."""
+    from iadsim.backends import jax_backend as jb
+
+    radius = np.empty(spec.size)
+    for start in range(0, spec.size, PLAN_BLOCK):
+        block = np.arange(start, min(start + PLAN_BLOCK, spec.size))
+        batch, _, _ = build_batch(spec, block)
+        radius[block] = jb.spectral_radius(batch)
+    options = spec.solver
+    solvers = np.array([options.solver_for(r) for r in radius])
+    # The stiff (slow) class first, so its chunks start early.
+    names = [options.stiff_solver, options.soft_solver] if options.solver == "auto" \
+        else [options.solver]
+    chunks = []
+    for name in dict.fromkeys(names):
+        members = np.flatnonzero(solvers == name)
+        members = members[np.argsort(radius[members], kind="stable")]
+        for start in range(0, members.size, spec.chunk_size):
+            part = members[start:start + spec.chunk_size]
+            chunks.append(Chunk(len(chunks), name, tuple(int(i) for i in part)))
+    return chunks, radius
+
+
+# ----------------------------------------------------------------------------- one chunk
+
+
+def _final_mach(group, state) -> float:
+    from iadsim.dynamics import flow_at_c
+
+    return float(flow_at_c(np.asarray(state), group.environment.atmosphere).mach)
+
+
+def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row) -> None:
+    """Fit, regime and matching linear mode of one successful case, into ``out[row]``."""
+    from iadsim.analysis.fit import fit_decay
+    from iadsim.analysis.modes import linear_modes, matching_mode
+    from iadsim.analysis.regime import classify_regime
+
+    fit = fit_decay(time_s, alpha_deg)
+    for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s", "r2"):
+        out[name][row] = getattr(fit, name)
+    out["fit_accepted"][row] = bool(fit.accepted)
+    out["fit_reason"][row] = fit.reason
+    if time_s.size:
+        out["max_abs_alpha_deg"][row] = float(np.max(np.abs(alpha_deg)))
+    if time_s.size >= 3:
+        regime = classify_regime(time_s, alpha_deg, termination)
+        out["regime"][row] = regime.regime
+        out["start_amplitude_deg"][row] = regime.start_amplitude_deg
+        out["end_amplitude_deg"][row] = regime.end_amplitude_deg
+    modes = linear_modes(group.vehicle_at(position), group.environment, group.case)
+    omega = _long_omega(fit)
+    mode = None
+    if math.isfinite(omega) and any(m.oscillatory for m in modes):
+        mode = matching_mode(modes, omega)
+    else:
+        pitch = [m for m in modes if m.kind == "aeroshell-pitch" and m.oscillatory]
+        mode = pitch[0] if pitch else None
+    if mode is not None:
+        out["linear_decay_per_s"][row] = mode.decay_per_s
+        out["linear_omega_rad_s"][row] = mode.omega_rad_s
+        out["linear_mode_kind"][row] = mode.kind
+
+
+def _long_omega(fit) -> float:
+    """The fitted frequency of the mode ``b_long_per_s`` belongs to (NaN if none)."""
+    if not math.isfinite(fit.b_long_per_s):
+        return math.nan
+    for b, omega in ((fit.b1_per_s, fit.omega1_rad_s), (fit.b2_per_s, fit.omega2_rad_s)):
+        if b == fit.b_long_per_s:
+            return omega
+    return math.nan
+
+
+def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
+    """Compute one chunk (the function workers run; arguments are plain data).
+
+    Returns
+    -------
+    dict
+        ``case_index`` plus every variable of :data:`iadsim.sweep.dataset.RESULTS`.
+    """
+    from iadsim.backends import jax_backend as jb
+
+    spec = from_json(spec_json)
+    chunk = Chunk.from_dict(chunk)
+    cases = np.asarray(chunk.cases, dtype=np.int64)
+    batch, found, where = build_batch(spec, cases)
+    padded = np.concatenate([np.arange(cases.size),
+                             np.full(spec.chunk_size - cases.size, cases.size - 1)])
+    result = jb.solve_batch(batch.take(padded), spec.solver, chunk.solver)
+    out = sweep_dataset.empty_results(cases.size)
+    out["case_index"] = cases
+    out["spectral_radius_per_s"][:] = np.asarray(radius, dtype=float)
+    for row in range(cases.size):
+        group_index, position = where[row]
+        group = found[group_index]
+        termination = TERMINATIONS[int(result.termination[row])]
+        status = STATUSES[int(result.status[row])]
+        out["termination"][row] = termination
+        out["status"][row] = status
+        out["message"][row] = result.message[row]
+        out["solver"][row] = chunk.solver
+        out["num_steps"][row] = result.num_steps[row]
+        out["num_rejected"][row] = result.num_rejected[row]
+        if status != "success":
+            out["fit_reason"][row] = f"solver failed: {result.message[row]}"
+            continue
+        out["final_time_s"][row] = result.final_time_s[row]
+        state = result.final_state[row]
+        out["final_mach"][row] = _final_mach(group, state)
+        out["final_alpha_deg"][row] = math.degrees(math.atan2(state[1], state[0]))
+        if spec.fit:
+            time_s, alpha_deg = result.series(row)
+            _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row)
+    return out
+
+
+# ----------------------------------------------------------------------------- linear map
+
+
+def linear_map(spec: SweepSpec) -> dict[str, np.ndarray]:
+    """Modes of the linearisation at each case's trim (no integration).
+
+    The Jacobian is the vector field's, by forward-mode AD, vmapped over the cases; it is
+    reduced to the coordinates :func:`iadsim.analysis.modes.linearise` keeps for the case
+    (same embedding), so the eigenvalues are those of
+    :func:`iadsim.analysis.modes.linear_modes`.
+    """
+    from iadsim.analysis import modes as modes_module
+    from iadsim.backends import jax_backend as jb
+    from iadsim.simulate import equations_for
+
+    out = sweep_dataset.empty_results(spec.size, sweep_dataset.LINEAR_RESULTS)
+    mode_values: list = [None] * spec.size
+    for start in range(0, spec.size, PLAN_BLOCK):
+        block = np.arange(start, min(start + PLAN_BLOCK, spec.size))
+        for group in sweep_cases.groups(spec, block):
+            eom = equations_for(group.vehicle_at(0), group.environment, group.case)
+            trim = modes_module.trim_state(group.environment, group.case)
+            coordinates = modes_module.linearise(eom, trim).coordinates
+            embed, project = modes_module._embedding(coordinates, group.vehicle.rigid)
+            batch = jb.broadcast_batch(equations_for(group.vehicle, group.environment,
+                                                     group.case), trim, None, None,
+                                       group.indices.size, _structure(group.case))
+            batch = jb.with_interface(batch, group.kappa_nm_per_rad, group.eta_nms_per_rad)
+            values = jb.reduced_eigenvalues(batch.eom, batch.y0, embed, project)
+            for row, index in enumerate(group.indices):
+                mode_values[index] = values[row]
+    width = max(v.size for v in mode_values)
+    decay = np.full((spec.size, width), np.nan)
+    omega = np.full((spec.size, width), np.nan)
+    for index, values in enumerate(mode_values):
+        d, w = _modes_from_eigenvalues(values)
+        decay[index, :d.size], omega[index, :w.size] = d, w
+        oscillating = np.flatnonzero(w > 0)
+        if oscillating.size:
+            out["linear_decay_per_s"][index] = d[oscillating[0]]
+            out["linear_omega_rad_s"][index] = w[oscillating[0]]
+        out["max_decay_per_s"][index] = d.max()
+        out["spectral_radius_per_s"][index] = np.abs(values).max()
+    out["mode_decay_per_s"], out["mode_omega_rad_s"] = decay, omega
+    return out
+
+
+def _modes_from_eigenvalues(values) -> tuple[np.ndarray, np.ndarray]:
+    """(decay, omega) of each mode: conjugate pairs once, sorted by frequency then decay,
+    with the thresholds of :func:`iadsim.analysis.modes.modes_of`."""
+    scale = max(float(np.max(np.abs(values))), 1.0)
+    keep = values[values.imag >= -1e-12 * scale]
+    omega = np.where(np.abs(keep.imag) <= 1e-12 * scale, 0.0, np.abs(keep.imag))
+    decay = keep.real
+    order = np.lexsort((decay, omega))
+    return decay[order], omega[order]
+
+
+# ----------------------------------------------------------------------------- the driver
+
+
+def _interface_values(spec: SweepSpec) -> dict[str, np.ndarray]:
+    out = {name: np.empty(spec.size) for name in
+           ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad")}
+    for group in sweep_cases.groups(spec):
+        for name in out:
+            out[name][group.indices] = getattr(group, name)
+    return out
+
+
+def _resolve_plan(spec: SweepSpec, store: ChunkStore | None):
+    manifest = store.read_manifest() if store else None
+    if manifest is not None:
+        chunks = [Chunk.from_dict(c) for c in manifest["chunks"]]
+        radius = np.asarray(manifest["spectral_radius_per_s"], dtype=float)
+        return chunks, radius
+    chunks, radius = plan_chunks(spec)
+    if store:
+        store.write_manifest({"spec": spec.to_dict(), "chunks": [c.to_dict() for c in chunks],
+                              "spectral_radius_per_s": radius.tolist()})
+    return chunks, radius
+
+
+def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
+              store_directory: Path | str | None = None, workers: int | None = None,
+              scheduler: str | None = None, cluster_workers: int | None = None, client=None,
+              progress: Callable[[int, int], None] | None = None,
+              stop_after_chunks: int | None = None):
+    """Compute a sweep (resuming from its store) and return ``(dataset, summary)``.
+
+    Parameters
+    ----------
+    spec
+        What to compute.
+    output
+        NetCDF file to write (``.nc``); its store defaults to ``OUTPUT.chunks/``.
+    store_directory
+        Where chunks go (None and no ``output``: nothing is stored, nothing resumes).
+    workers, scheduler, cluster_workers, client
+        Where chunks run (:func:`iadsim.sweep.distributed.make_runner`): local processes
+        (default one per core), a dask scheduler address, a local dask cluster of N
+        workers, or an existing ``distributed.Client``.
+    progress
+        Called as ``progress(cases_done, cases_total)`` at the start and after each chunk.
+    stop_after_chunks
+        Compute at most this many missing chunks, then return ``(None, summary)`` (the
+        store keeps them; used to exercise resumption).
+
+    Returns
+    -------
+    (xarray.Dataset or None, SweepSummary)
+    """
+    from iadsim.sweep.distributed import make_runner
+
+    started = time.perf_counter()
+    if spec.linear_only:
+        return _run_linear(spec, output, progress, started)
+    if store_directory is None and output is not None:
+        store_directory = default_directory(output)
+    store = ChunkStore(store_directory, spec.content_hash()) if store_directory else None
+    chunks, radius = _resolve_plan(spec, store)
+    results: dict[int, dict] = {}
+    done = store.completed() if store else set()
+    done &= {c.index for c in chunks}
+    resumed = sum(len(chunks[i].cases) for i in done)
+    missing = [c for c in chunks if c.index not in done]
+    if stop_after_chunks is not None:
+        missing = missing[:stop_after_chunks]
+    if progress:
+        progress(resumed, spec.size)
+    computed = 0
+    if missing:
+        runner = make_runner(workers if len(missing) > 1 else 1, scheduler, cluster_workers,
+                             client)
+        runner_name = runner.name
+        spec_json = spec.to_json()
+        submitted, chunk_of = [], {}
+        try:
+            for chunk in missing:
+                handle = runner.submit(compute_chunk, spec_json, chunk.to_dict(),
+                                       radius[list(chunk.cases)])
+                submitted.append(handle)  # keeps the handles alive: their ids are the keys
+                chunk_of[id(handle)] = chunk
+            for handle, arrays in runner.as_completed(submitted):
+                chunk = chunk_of[id(handle)]
+                if store:
+                    store.write(chunk.index, arrays)
+                else:
+                    results[chunk.index] = arrays
+                computed += len(chunk.cases)
+                if progress:
+                    progress(resumed + computed, spec.size)
+        except BaseException:
+            runner.close(cancel=True)
+            raise
+        runner.close()
+    else:
+        runner_name = "none"
+    complete = resumed + computed == spec.size
+    summary = dict(cases=spec.size, computed_cases=computed, resumed_cases=resumed,
+                   chunks=len(chunks), runner=runner_name, complete=complete)
+    if not complete:
+        return None, SweepSummary(failures=-1, wall_time_s=time.perf_counter() - started,
+                                  **summary)
+    arrays = sweep_dataset.empty_results(spec.size)
+    for chunk in chunks:
+        part = store.read(chunk.index) if store else results[chunk.index]
+        where = np.asarray(part["case_index"], dtype=np.int64)
+        for name in arrays:
+            arrays[name][where] = part[name]
+    dataset = sweep_dataset.assemble(spec, arrays, _interface_values(spec),
+                                     sweep_cases.describe_base(spec))
+    failures = int(np.sum(arrays["status"] != "success"))
+    if output is not None:
+        sweep_dataset.write_netcdf(dataset, output)
+    return dataset, SweepSummary(failures=failures, wall_time_s=time.perf_counter() - started,
+                                 **summary)
+
+
+def _run_linear(spec, output, progress, started):
+    if progress:
+        progress(0, spec.size)
+    values = linear_map(spec)
+    extra = {
+        name: (values.pop(name).reshape(spec.shape + (-1,)), "mode",
+               {"long_name": long_name, "units": units})
+        for name, (_, units, long_name) in sweep_dataset.MODE_RESULTS.items()
+    }
+    dataset = sweep_dataset.assemble(spec, values, _interface_values(spec),
+                                     sweep_cases.describe_base(spec),
+                                     catalogue=sweep_dataset.LINEAR_RESULTS, extra=extra)
+    if progress:
+        progress(spec.size, spec.size)
+    if output is not None:
+        sweep_dataset.write_netcdf(dataset, output)
+    return dataset, SweepSummary(cases=spec.size, computed_cases=spec.size, resumed_cases=0,
+                                 failures=0, wall_time_s=time.perf_counter() - started,
+                                 chunks=1, runner="serial", complete=True)
+
+
+__all__ = ["Chunk", "SweepSummary", "build_batch", "compute_chunk", "linear_map",
+           "plan_chunks", "run_sweep"]

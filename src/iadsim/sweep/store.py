@@ -1,0 +1,112 @@
+"""Chunked, resumable storage of a sweep's results.
+
+A store is a directory (by default next to the output file: ``OUT.nc.chunks/``) holding
+
+- ``manifest-<hash>.json``: the spec and the chunk plan (which cases, which solver), written
+  before any chunk is computed, so a resumed run reuses exactly the same batches;
+- ``chunk-<hash>-<index>.npz``: one per computed chunk, the per-case result arrays.
+
+``<hash>`` is :meth:`iadsim.sweep.spec.SweepSpec.content_hash`: chunks of another spec (or
+another package version) are never mixed in.  Every file is written to a temporary name in
+the same directory and moved into place with ``os.replace`` (atomic on POSIX), so an
+interrupted or killed run leaves either a complete chunk or none.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from iadsim.errors import InputError
+
+
+class ChunkStore:
+    """The chunk files of one spec in ``directory``."""
+
+    def __init__(self, directory: Path | str, spec_hash: str) -> None:
+        self.directory = Path(directory)
+        self.spec_hash = spec_hash
+
+    def path(self, index: int) -> Path:
+        return self.directory / f"chunk-{self.spec_hash}-{index:05d}.npz"
+
+    @property
+    def manifest_path(self) -> Path:
+        return self.directory / f"manifest-{self.spec_hash}.json"
+
+    def _write_atomic(self, path: Path, write) -> None:
+        self.directory.mkdir(parents=True, exist_ok=True)
+        handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
+                                        dir=self.directory)
+        try:
+            with os.fdopen(handle, "wb") as stream:
+                write(stream)
+                stream.flush()
+                os.fsync(stream.fileno())
+            os.replace(temp, path)
+        finally:
+            if os.path.exists(temp):
+                os.unlink(temp)
+
+    # -- manifest
+
+    def read_manifest(self) -> dict | None:
+        if not self.manifest_path.exists():
+            return None
+        try:
+            manifest = json.loads(self.manifest_path.read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise InputError(str(self.manifest_path), "be a readable sweep manifest",
+                             str(error)) from None
+        if manifest.get("spec_hash") != self.spec_hash:
+            raise InputError(str(self.manifest_path), f"belong to spec {self.spec_hash}",
+                             manifest.get("spec_hash"))
+        return manifest
+
+    def write_manifest(self, manifest: dict) -> None:
+        text = json.dumps({**manifest, "spec_hash": self.spec_hash}, sort_keys=True,
+                          indent=1).encode()
+        self._write_atomic(self.manifest_path, lambda stream: stream.write(text))
+
+    # -- chunks
+
+    def completed(self) -> set[int]:
+        """Indices of the chunks on disk."""
+        if not self.directory.exists():
+            return set()
+        prefix = f"chunk-{self.spec_hash}-"
+        return {int(p.stem[len(prefix):]) for p in self.directory.glob(f"{prefix}*.npz")}
+
+    def write(self, index: int, arrays: dict[str, np.ndarray]) -> Path:
+        """Store one chunk's arrays (strings as fixed-width unicode: no pickling)."""
+        plain = {}
+        for name, values in arrays.items():
+            values = np.asarray(values)
+            plain[name] = values.astype(str) if values.dtype == object else values
+        path = self.path(index)
+        self._write_atomic(path, lambda stream: np.savez(stream, **plain))
+        return path
+
+    def read(self, index: int) -> dict[str, np.ndarray]:
+        with np.load(self.path(index), allow_pickle=False) as data:
+            return {name: data[name] for name in data.files}
+
+    def remove(self) -> None:
+        """Delete this spec's manifest and chunks (and the directory if it is empty)."""
+        for index in self.completed():
+            self.path(index).unlink(missing_ok=True)
+        self.manifest_path.unlink(missing_ok=True)
+        try:
+            self.directory.rmdir()
+        except OSError:
+            pass
+
+
+def default_directory(output: Path | str) -> Path:
+    """The store next to an output file: ``OUT.nc`` -> ``OUT.nc.chunks``."""
+    output = Path(output)
+    return output.with_name(output.name + ".chunks")
