@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint clean
+.PHONY: run quick simulate test lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -13,6 +13,12 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 run: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 $(BIN)/iadsim reproduce -o out/reproduce
+
+quick: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 $(BIN)/iadsim reproduce --quick -o out/reproduce-quick
+
+simulate: $(STAMP)
 	$(BIN)/iadsim simulate --case free-flight --kappa-hat 3 --eta-hat 2 --cmq neutral -o out/free-flight-k3-e2.csv
 
 test: $(STAMP)

@@ -1,0 +1,68 @@
+"""``iadsim reproduce``: every result of the paper regenerated, side by side, in one folder.
+
+Writes figures (PNG), data (NetCDF sweeps and CSV time histories) and ``report.md`` /
+``report.html`` to DIR.  Sweeps resume from their stores, so a rerun reuses finished maps.
+"""
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from iadsim import __version__
+from iadsim.reproduce import cases, claims, maps, report
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    markdown: Path
+    html: Path
+    claims: list
+    wall_time_s: float
+
+
+def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
+              show_progress: bool = True) -> Reproduction:
+    """Regenerate the paper's results into ``root``.
+
+    Parameters
+    ----------
+    root
+        Output folder (created).
+    quick
+        Coarse maps (:data:`iadsim.reproduce.maps.QUICK`) for a first look; default
+        :data:`iadsim.reproduce.maps.FULL` (32 x 32 per map).
+    show_progress
+        Progress bars on standard error.
+    """
+    started = time.perf_counter()
+    root = Path(root)
+    (root / "data").mkdir(parents=True, exist_ok=True)
+    grid = maps.QUICK if quick else maps.FULL
+    table2 = cases.table2_section()
+    validation, validation_table = cases.validation_section(root)
+    runs = cases.named_runs(root)
+    results = maps.compute(root, grid, show_progress, workers=1 if quick else None)
+    map_data = maps.as_maps(results)
+    map_sections = maps.sections(root, results, map_data)
+    verdicts = claims.evaluate(map_data, runs, validation_table)
+    claim_section = report.Section(
+        "Claims of the paper",
+        ["Each qualitative statement of the abstract, results and conclusions, the evidence "
+         "measured here, and whether it reproduces (rules in iadsim/reproduce/claims.py)."],
+        [(["claim", "where", "evidence", "verdict"], [c.row() for c in verdicts])])
+    wall = time.perf_counter() - started
+    about = report.Section(
+        "About this run",
+        [f"iadsim {__version__}; {'quick' if quick else 'full'} grid "
+         f"({grid.n_kappa} x {grid.n_eta} per map); wall time {wall:.0f} s. Data files are "
+         "under data/: the sweeps as NetCDF (with their resumable chunk stores), the named "
+         "runs as CSV."])
+    sections = [about, claim_section, table2, validation, *map_sections[:2],
+                cases.time_history_section(root, runs), cases.moment_section(root, runs),
+                map_sections[2]]
+    markdown, page = report.write(root, "iadsim: reproduction of the aeroshell-IAD paper",
+                                  sections)
+    (root / "data" / "claims.json").write_text(json.dumps(
+        [c.__dict__ for c in verdicts], indent=2))
+    return Reproduction(markdown, page, verdicts, wall)

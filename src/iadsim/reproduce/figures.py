@@ -1,0 +1,80 @@
+"""Paper figures as PNG files, drawn with :mod:`iadsim.plotting`."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from iadsim import plotting  # noqa: E402
+
+#: Print-legible defaults for every figure written here.
+STYLE = {"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 150,
+         "figure.constrained_layout.use": True}
+
+
+def _save(fig, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def time_history(trajectory, title: str, path: Path) -> Path:
+    """Figs 8-11: alpha, alpha' (top) and Delta theta (bottom) against time."""
+    with plt.rc_context(STYLE):
+        fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 5.0), sharex=True)
+        plotting.angle_history(top, trajectory, title)
+        plotting.pitch_difference_history(bottom, trajectory)
+        top.set_xlabel("")
+        return _save(fig, path)
+
+
+def moment_breakdown(trajectory, title: str, path_components: Path, path_total: Path):
+    """Fig 12a (components) and Fig 12b (total) about the aeroshell CM."""
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(6.5, 3.8))
+        plotting.moment_components(ax, trajectory)
+        ax.set_title(title + " — components")
+        _save(fig, path_components)
+        fig, ax = plt.subplots(figsize=(6.5, 3.2))
+        plotting.moment_total(ax, trajectory)
+        ax.set_title(title + " — total")
+        return _save(fig, path_total)
+
+
+def validation(trajectory, envelope, title: str, path: Path) -> Path:
+    """Rigid-body validation: simulated alpha(t) against the closed-form envelope."""
+    with plt.rc_context(STYLE):
+        fig, ax = plt.subplots(figsize=(6.5, 3.8))
+        ax.plot(trajectory.time_s, trajectory["alpha_deg"], lw=0.9,
+                label="simulated $\\alpha$ (locked hinge)")
+        ax.plot(trajectory.time_s, envelope, "k--", lw=1.2, label="closed-form envelope")
+        ax.plot(trajectory.time_s, -envelope, "k--", lw=1.2)
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("angle of attack [deg]")
+        ax.set_title(title)
+        ax.legend(fontsize="small")
+        return _save(fig, path)
+
+
+def decay_maps(kappa_hat, eta_hat, fitted, accepted, linearised, path: Path) -> Path:
+    """Fig 6: fitted B (accepted fits only) beside the linearised decay rate."""
+    with plt.rc_context(STYLE):
+        fig, (left, right) = plt.subplots(1, 2, figsize=(12.0, 4.8))
+        plotting.decay_map(left, kappa_hat, eta_hat, fitted, accepted,
+                           "eq-28 fit of $\\alpha(t)$, constant velocity, $C_{m_Q}=0$")
+        plotting.decay_map(right, kappa_hat, eta_hat, linearised, None,
+                           "linearised eigenvalue of the matching mode")
+        return _save(fig, path)
+
+
+def regime_maps(kappa_hat, eta_hat, maps: dict, path: Path) -> Path:
+    """Fig 7a-c (or the gravity comparison): one regime map per entry of ``maps``."""
+    with plt.rc_context(STYLE):
+        fig, axes = plt.subplots(1, len(maps), figsize=(5.6 * len(maps), 4.8), squeeze=False)
+        for ax, (title, regimes) in zip(axes[0], maps.items(), strict=True):
+            plotting.regime_map(ax, kappa_hat, eta_hat, np.asarray(regimes), title)
+        return _save(fig, path)

@@ -1,0 +1,145 @@
+"""The stability maps of the reproduction (Figs 6, 7a-c and the gravity comparison), computed
+with :func:`iadsim.sweep.run_sweep` into resumable stores under DIR/data."""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from iadsim.reproduce import figures
+from iadsim.reproduce.claims import Maps
+from iadsim.reproduce.report import Section
+
+#: The paper's map ranges (Figs 6-7): kappa_hat 1e-3 ... 1e3, eta_hat 0.05 ... 5.
+KAPPA_HAT_RANGE = (1e-3, 1e3)
+ETA_HAT_RANGE = (0.05, 5.0)
+
+
+@dataclass(frozen=True)
+class Grid:
+    n_kappa: int
+    n_eta: int
+
+
+FULL = Grid(32, 32)
+QUICK = Grid(6, 5)
+
+#: name -> (case, fixed values) of each sweep.
+SWEEPS = {
+    "fig06_constant_velocity": ("constant-velocity", {"cmq": "neutral"}),
+    "fig07a_free_flight_neutral": ("free-flight", {"cmq": "neutral"}),
+    "fig07b_free_flight_stable": ("free-flight", {"cmq": "stable"}),
+    "fig07c_free_flight_unstable": ("free-flight", {"cmq": "unstable"}),
+    "gravity_off_free_flight_neutral": ("free-flight", {"cmq": "neutral", "gravity": False}),
+}
+
+
+def sweep_spec(name: str, grid: Grid):
+    from iadsim.sweep import Axis, SweepSpec
+
+    case, base = SWEEPS[name]
+    axes = (Axis.log("eta_hat", *ETA_HAT_RANGE, grid.n_eta),
+            Axis.log("kappa_hat", *KAPPA_HAT_RANGE, grid.n_kappa))
+    return SweepSpec(case=case, axes=axes, base=base)
+
+
+def compute(root: Path, grid: Grid, show_progress: bool = True,
+            workers: int | None = None) -> dict:
+    """Run (or resume) every sweep; returns name -> (dataset, summary).
+
+    ``workers=1`` computes in this process, where the compiled batch programs are shared
+    by every sweep of the same case (the quick grid is dominated by compilation)."""
+    from iadsim.sweep import run_sweep
+
+    out = {}
+    for name in SWEEPS:
+        spec = sweep_spec(name, grid)
+        with tqdm(total=spec.size, desc=name, unit="case", disable=not show_progress,
+                  leave=True) as bar:
+            def progress(done, total, bar=bar):
+                bar.total = total
+                bar.n = done
+                bar.refresh()
+
+            dataset, summary = run_sweep(spec, root / "data" / f"{name}.nc", progress=progress,
+                                         workers=workers)
+        out[name] = (dataset, summary)
+    return out
+
+
+def _array(dataset, name):
+    return np.asarray(dataset[name].transpose("eta_hat", "kappa_hat").values)
+
+
+def _regimes(dataset) -> np.ndarray:
+    """Regime per cell, 'failed' where the solver failed."""
+    regimes = _array(dataset, "regime").astype(object)
+    regimes[_array(dataset, "status") != "success"] = "failed"
+    return regimes
+
+
+def as_maps(results: dict) -> Maps:
+    cv = results["fig06_constant_velocity"][0]
+    regimes = {setting: _regimes(results[f"fig07{letter}_free_flight_{setting}"][0])
+               for letter, setting in (("a", "neutral"), ("b", "stable"), ("c", "unstable"))}
+    return Maps(
+        kappa_hat=np.asarray(cv["kappa_hat"].values),
+        eta_hat=np.asarray(cv["eta_hat"].values),
+        cv_fit_b=_array(cv, "b_long_per_s"),
+        cv_accepted=_array(cv, "fit_accepted").astype(bool),
+        cv_linear_b=_array(cv, "linear_decay_per_s"),
+        cv_max_abs_alpha_deg=_array(cv, "max_abs_alpha_deg"),
+        ff_regime=regimes,
+        ff_regime_no_gravity=_regimes(results["gravity_off_free_flight_neutral"][0]),
+    )
+
+
+def _counts(regimes) -> str:
+    names, counts = np.unique(np.asarray(regimes), return_counts=True)
+    return ", ".join(f"{n} {c}" for n, c in zip(names, counts, strict=True))
+
+
+def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
+    k, e = maps.kappa_hat, maps.eta_hat
+    figures.decay_maps(k, e, maps.cv_fit_b, maps.cv_accepted, maps.cv_linear_b,
+                       root / "fig06.png")
+    cv_summary = results["fig06_constant_velocity"][1]
+    accepted = int(maps.cv_accepted.sum())
+    both = maps.cv_accepted & np.isfinite(maps.cv_linear_b)
+    gap = float(np.nanmax(np.abs(maps.cv_fit_b - maps.cv_linear_b)[both])) if both.any() \
+        else float("nan")
+    fig6 = Section(
+        "Fig 6: constant-velocity decay constant B (C_mQ = 0)",
+        [f"{len(k)} x {len(e)} cells, kappa_hat {k[0]:g}-{k[-1]:g}, eta_hat {e[0]:g}-"
+         f"{e[-1]:g} (log). {accepted} of {maps.cv_fit_b.size} eq-28 fits accepted "
+         f"(R^2 > 0.99); the rest are masked (x). Largest |B_fit - Re(lambda)| over accepted "
+         f"cells: {gap:.2g} 1/s. Sweep wall time {cv_summary.wall_time_s:.1f} s, "
+         f"{cv_summary.failures} solver failures."],
+        [], [("fig06.png", "Left: fitted B of the lower-frequency mode (eq 28) with the "
+              "B = 0 line. Right: real part of the matching linearised eigenvalue.")])
+    regime_sets = {
+        "a: $C_{m_Q}$ = 0": maps.ff_regime["neutral"],
+        "b: $C_{m_Q}$ < 0 (stable)": maps.ff_regime["stable"],
+        "c: $C_{m_Q}$ > 0 (unstable)": maps.ff_regime["unstable"],
+    }
+    figures.regime_maps(k, e, {f"Fig 7{t}": r for t, r in regime_sets.items()},
+                        root / "fig07.png")
+    rows = [[title.replace("$C_{m_Q}$", "C_mQ"), _counts(regimes)]
+            for title, regimes in regime_sets.items()]
+    fig7 = Section(
+        "Fig 7a-c: free-flight stability regimes",
+        ["Regimes from the amplitude measure of docs/analysis.md; 'failed' cells (solver "
+         "failure) are shown grey and listed."], [(["map", "cells per regime"], rows)],
+        [("fig07.png", "Free-flight regimes over kappa_hat x eta_hat for neutral, stable and "
+          "unstable pitch damping.")])
+    figures.regime_maps(k, e, {"gravity on": maps.ff_regime["neutral"],
+                               "gravity off": maps.ff_regime_no_gravity},
+                        root / "gravity.png")
+    changed = int(np.sum(maps.ff_regime["neutral"] != maps.ff_regime_no_gravity))
+    gravity = Section(
+        "Gravity: free-flight regimes with and without gravity (C_mQ = 0)",
+        [f"{changed} of {maps.ff_regime_no_gravity.size} cells change regime when gravity is "
+         "switched off."], [],
+        [("gravity.png", "Free-flight regime maps with gravity (left) and without (right).")])
+    return [fig6, fig7, gravity]

@@ -1,0 +1,58 @@
+"""``iadsim reproduce --quick`` end to end: the report references only real PNG files and
+every claim row carries evidence and a verdict."""
+
+import json
+import re
+
+import pytest
+
+from iadsim.cli import main
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    root = tmp_path_factory.mktemp("reproduce")
+    assert main(["reproduce", "--quick", "--no-progress", "-o", str(root)]) == 0
+    return root
+
+
+def test_every_referenced_figure_is_a_valid_png(reproduced):
+    markdown = (reproduced / "report.md").read_text()
+    referenced = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", markdown)
+    expected = {"fig06.png", "fig07.png", "fig08.png", "fig09.png", "fig10.png", "fig11.png",
+                "fig12a.png", "fig12b.png", "gravity.png", "validation.png"}
+    assert expected <= set(referenced)
+    for name in referenced:
+        data = (reproduced / name).read_bytes()
+        assert data.startswith(PNG_SIGNATURE), name
+        width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        assert width > 300 and height > 200, name
+
+
+def test_html_is_self_contained(reproduced):
+    page = (reproduced / "report.html").read_text()
+    assert page.count("data:image/png;base64,") >= 10
+    assert "src='fig" not in page and 'src="fig' not in page  # nothing loaded from disk
+
+
+def test_every_claim_has_evidence_and_a_verdict(reproduced):
+    claims = json.loads((reproduced / "data" / "claims.json").read_text())
+    assert len(claims) >= 10
+    for claim in claims:
+        assert claim["statement"] and claim["source"]
+        assert re.search(r"\d", claim["evidence"]), claim  # evidence is measured numbers
+        assert isinstance(claim["reproduced"], bool)
+    markdown = (reproduced / "report.md").read_text()
+    rows = [line for line in markdown.splitlines() if line.endswith("reproduced |")]
+    assert len(rows) == len(claims)
+
+
+def test_rerun_reuses_finished_sweeps(reproduced, capsys):
+    stores = sorted(p.name for p in (reproduced / "data").glob("*.nc"))
+    assert len(stores) == 5
+    before = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
+    assert main(["reproduce", "--quick", "--no-progress", "-o", str(reproduced)]) == 0
+    after = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
+    assert before and before == after  # no chunk recomputed
