@@ -32,15 +32,20 @@ def decay_map(ax, kappa_hat, eta_hat, decay_per_s, accepted=None, title="", leve
     if finite.size == 0:
         ax.text(0.5, 0.5, "no accepted fits", transform=ax.transAxes, ha="center")
         return _log_axes(ax)
-    bound = max(float(np.max(np.abs(finite))), 1e-12)
-    norm = colors.TwoSlopeNorm(vmin=-bound, vcenter=0.0, vmax=bound)
+    # Diverging colours centred on B = 0, each side stretched to its own extreme, so a small
+    # positive (growing) region is as visible as the deeply damped one.
+    low = min(float(finite.min()), -1e-9)
+    high = max(float(finite.max()), 1e-9)
+    norm = colors.TwoSlopeNorm(vmin=low, vcenter=0.0, vmax=high)
+    steps = np.concatenate([np.linspace(low, 0.0, levels // 2 + 1)[:-1],
+                            np.linspace(0.0, high, levels // 2 + 1)])
     grid_k, grid_e = np.meshgrid(kappa_hat, eta_hat)
-    filled = ax.contourf(grid_k, grid_e, np.ma.masked_invalid(values),
-                         levels=np.linspace(-bound, bound, levels), cmap="RdBu_r", norm=norm)
+    filled = ax.contourf(grid_k, grid_e, np.ma.masked_invalid(values), levels=steps,
+                         cmap="RdBu_r", norm=norm)
     if finite.min() < 0.0 < finite.max():
         ax.contour(grid_k, grid_e, np.ma.masked_invalid(values), levels=[0.0], colors="k",
                    linewidths=1.5)
-    colorbar = ax.figure.colorbar(filled, ax=ax)
+    colorbar = ax.figure.colorbar(filled, ax=ax, format="%.3g")
     colorbar.set_label("decay constant $B$ [1/s]  (B > 0 grows)")
     if accepted is not None and not np.all(accepted):
         masked = ~np.asarray(accepted, dtype=bool)
