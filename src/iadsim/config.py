@@ -20,7 +20,7 @@ from pathlib import Path
 
 import tomli_w
 
-from iadsim import atmosphere, presets
+from iadsim import atmosphere, checks, presets
 from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.case import Case, InitialState
 from iadsim.environment import Environment
@@ -54,14 +54,6 @@ class RunConfig:
 # ----------------------------------------------------------------------------- helpers
 
 
-def _check_keys(table: dict, allowed: tuple[str, ...], prefix: str) -> None:
-    if not isinstance(table, dict):
-        raise InputError(prefix, "be a table", table)
-    for key in table:
-        if key not in allowed:
-            raise InputError(f"{prefix}.{key}", f"be a known key ({', '.join(allowed)})", key)
-
-
 def _typed(value, hint, field: str):
     """Check a TOML value against a dataclass field type; TOML has no null, "none" means None."""
     optional = typing.get_origin(hint) in (typing.Union, types.UnionType) and \
@@ -92,7 +84,7 @@ def _build(cls, table: dict, prefix: str, base=None, defaults_ok: bool = False, 
     class's own defaults are used only where ``defaults_ok`` (numerical settings)."""
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls) if f.name not in extra]
-    _check_keys(table, tuple(names) + ("preset",), prefix)
+    checks.known_keys(table, tuple(names) + ("preset",), prefix)
     values = dict(extra)
     for name in names:
         if name in table:
@@ -137,7 +129,7 @@ def _aero(table: dict, body: str, base_dir: Path, cmq: str, base_model):
 
 
 def _vehicle(table: dict, base_dir: Path) -> tuple[Vehicle, str]:
-    _check_keys(table, ("preset", "cmq", "rigid", "aeroshell", "iad"), "vehicle")
+    checks.known_keys(table, ("preset", "cmq", "rigid", "aeroshell", "iad"), "vehicle")
     preset = _preset_name(table, "vehicle", presets.VEHICLES)
     cmq = table.get("cmq", "neutral")
     if cmq not in CMQ_SETTINGS:
@@ -150,7 +142,7 @@ def _vehicle(table: dict, base_dir: Path) -> tuple[Vehicle, str]:
         if base is None and name not in table:
             raise InputError(f"vehicle.{name}", "be given (no default without a preset)",
                              "missing")
-        _check_keys(body_table, BODY_FIELDS + ("aero",), f"vehicle.{name}")
+        checks.known_keys(body_table, BODY_FIELDS + ("aero",), f"vehicle.{name}")
         aero_table = body_table.pop("aero", {})
         base_body = getattr(base, name) if base else None
         model = _aero(aero_table, name, base_dir, cmq, base_body.aero if base_body else None)
@@ -213,7 +205,7 @@ def _case(table: dict) -> Case:
 
 def _interface(table: dict, vehicle: Vehicle, environment: Environment,
                case: Case) -> tuple[Vehicle, float, float]:
-    _check_keys(table, INTERFACE_KEYS, "interface")
+    checks.known_keys(table, INTERFACE_KEYS, "interface")
     hats = [k in table for k in ("kappa_hat", "eta_hat")]
     dims = [k in table for k in ("kappa_nm_per_rad", "eta_nms_per_rad")]
     if any(hats) and any(dims):
@@ -255,7 +247,7 @@ def merge(base: dict, overlay: dict) -> dict:
 
 def from_dict(tables: dict, base_dir: Path | str = ".") -> RunConfig:
     """Validate merged TOML tables and build the run."""
-    _check_keys(tables, SECTIONS, "config")
+    checks.known_keys(tables, SECTIONS, "config")
     for name in SECTIONS:
         if name in tables and not isinstance(tables[name], dict):
             raise InputError(name, "be a table", tables[name])

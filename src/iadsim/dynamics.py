@@ -201,10 +201,10 @@ class EquationsOfMotion:
         r_x, r_z = shell.x_cm_m, shell.z_cm_m
         p_x, p_z = iad_cm_position(iad, y[4] - y[5], xp)
         total = m + m_iad
-        force_x = (loads.aero_force[0] + loads.iad_aero_force[0] + loads.thrust_force[0]
-                   + loads.iad_thrust_force[0] + loads.gravity_force[0] + loads.iad_gravity_force[0])
-        force_z = (loads.aero_force[1] + loads.iad_aero_force[1] + loads.thrust_force[1]
-                   + loads.iad_thrust_force[1] + loads.gravity_force[1] + loads.iad_gravity_force[1])
+        force_x, force_z = (
+            loads.aero_force[i] + loads.iad_aero_force[i] + loads.thrust_force[i]
+            + loads.iad_thrust_force[i] + loads.gravity_force[i] + loads.iad_gravity_force[i]
+            for i in (0, 1))
         # Transport and centripetal terms of a_CM = a_C + dQ/dt (y x r) - Q^2 r,
         # with a_C = (du/dt + Q w, dw/dt - Q u) in aeroshell axes.
         f_x = force_x - total * q * w + m * q * q * r_x + m_iad * q_iad * q_iad * p_x
@@ -263,7 +263,7 @@ def mechanical_energy(vehicle: Vehicle, y, gravity_m_s2: float = 0.0, xp=np):
     kinetic += 0.5 * iad.mass_kg * (v_iad[0] ** 2 + v_iad[1] ** 2)
     kinetic += 0.5 * shell.inertia_kg_m2 * q**2 + 0.5 * iad.inertia_kg_m2 * q_iad**2
     spring = 0.5 * vehicle.interface.kappa_nm_per_rad * delta_theta**2
-    # CM heights above C: a body-axes vector (a, b) has upward component a sin(theta) - b cos(theta).
+    # CM heights above C: a body-axes vector (a, b) points up by a sin(theta) - b cos(theta).
     height_shell = shell.x_cm_m * xp.sin(theta) - shell.z_cm_m * xp.cos(theta)
     height_iad = iad.x_cm_m * xp.sin(theta_iad) - iad.z_cm_m * xp.cos(theta_iad)
     potential = gravity_m_s2 * (vehicle.mass_kg * h + shell.mass_kg * height_shell

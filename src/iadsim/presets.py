@@ -100,7 +100,8 @@ def with_hats(vehicle: Vehicle, environment_: Environment, case_: Case, kappa_ha
               eta_hat: float) -> Vehicle:
     """Vehicle whose interface realises (kappa_hat, eta_hat) for this case's initial q."""
     q0, mach0 = initial_flight_condition(environment_, case_)
-    return vehicle.with_interface(nondim.interface_from_hats(vehicle, kappa_hat, eta_hat, q0, mach0))
+    joint = nondim.interface_from_hats(vehicle, kappa_hat, eta_hat, q0, mach0)
+    return vehicle.with_interface(joint)
 
 
 @dataclass(frozen=True)

@@ -60,14 +60,6 @@ DEFAULT_ALPHA_STEP_DEG = 1.0
 # ----------------------------------------------------------------------------- TOML values
 
 
-def _check_keys(table: dict, allowed: tuple[str, ...], prefix: str) -> None:
-    if not isinstance(table, dict):
-        raise InputError(prefix, "be a table", table)
-    for key in table:
-        if key not in allowed:
-            raise InputError(f"{prefix}.{key}", f"be a known key ({', '.join(allowed)})", key)
-
-
 def _number(value, field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InputError(field, "be a number", value)
@@ -122,7 +114,7 @@ def geometry_from_table(spec, base_dir: Path | str = ".", body: str | None = Non
     base_dir = Path(base_dir)
     if isinstance(spec, str):
         return _geometry_preset(spec, body, prefix)
-    _check_keys(spec, ("shape", "preset") + PROFILE_KEYS + _shape_fields(), prefix)
+    checks.known_keys(spec, ("shape", "preset") + PROFILE_KEYS + _shape_fields(), prefix)
     base = _geometry_preset(_string(spec["preset"], f"{prefix}.preset"), body,
                             f"{prefix}.preset") if "preset" in spec else None
     if base is not None:
@@ -142,7 +134,7 @@ def geometry_from_table(spec, base_dir: Path | str = ".", body: str | None = Non
                          shape)
     cls = SHAPES[shape]
     names = [f.name for f in dataclasses.fields(cls)]
-    _check_keys(spec, ("shape", "preset", *names), prefix)
+    checks.known_keys(spec, ("shape", "preset", *names), prefix)
     values = {}
     for f in dataclasses.fields(cls):
         if f.name in spec:
@@ -176,7 +168,7 @@ def _geometry_preset(name: str, body: str | None, field: str):
 
 
 def _profile_from_table(spec: dict, base_dir: Path, prefix: str) -> Profile:
-    _check_keys(spec, ("shape",) + PROFILE_KEYS, prefix)
+    checks.known_keys(spec, ("shape",) + PROFILE_KEYS, prefix)
     refs = {}
     for name in ("reference_area_m2", "reference_length_m", "reference_station_m"):
         if name not in spec:
@@ -255,7 +247,7 @@ def aero_from_table(table: dict, body: str, base_dir: Path | str = ".",
     if model not in MODELS:
         raise InputError("aero.model", f"be one of {', '.join(MODELS)}", model)
     if model == "paper":
-        _check_keys(table, ("model",), "aero")
+        checks.known_keys(table, ("model",), "aero")
         return presets.paper_aero(body, cmq)
     if model == "linear":
         return _linear(table, cmq)
@@ -265,7 +257,7 @@ def aero_from_table(table: dict, body: str, base_dir: Path | str = ".",
 
 
 def _linear(table: dict, cmq: str) -> LinearAero:
-    _check_keys(table, ("model",) + LINEAR_KEYS, "aero")
+    checks.known_keys(table, ("model",) + LINEAR_KEYS, "aero")
     values = {}
     for name in LINEAR_KEYS:
         if name not in table:
@@ -279,7 +271,7 @@ def _linear(table: dict, cmq: str) -> LinearAero:
 
 
 def _newtonian(table: dict, body: str, base_dir: Path, cmq: str) -> TabulatedAero:
-    _check_keys(table, ("model",) + NEWTONIAN_KEYS, "aero")
+    checks.known_keys(table, ("model",) + NEWTONIAN_KEYS, "aero")
     for name in ("geometry", "mach"):
         if name not in table:
             raise InputError(f"aero.{name}", "be given for a newtonian model", "missing")
@@ -306,7 +298,7 @@ def _newtonian(table: dict, body: str, base_dir: Path, cmq: str) -> TabulatedAer
 
 
 def _table(table: dict, base_dir: Path, cmq: str) -> TabulatedAero:
-    _check_keys(table, ("model", "file") + TABLE_ARRAYS, "aero")
+    checks.known_keys(table, ("model", "file") + TABLE_ARRAYS, "aero")
     inline = [name for name in TABLE_ARRAYS if name in table]
     if ("file" in table) == bool(inline):
         raise InputError("aero.file", "be given, or the arrays alpha_deg, mach, ca, cn, cm "

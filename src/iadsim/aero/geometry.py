@@ -370,23 +370,13 @@ def read_profile_csv(path: Path | str, reference_area_m2: float, reference_lengt
     from one row to the next; radii must be >= 0.  Errors name the file, row and column.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(str(path), "be UTF-8 text", "binary data") from None
-    rows = [(number, line) for number, line in enumerate(text.splitlines(), start=1)
-            if line.strip() and not line.lstrip().startswith("#")]
-    if not rows:
-        raise InputError(str(path), f"have a header row ({', '.join(PROFILE_COLUMNS)})",
-                         "empty file")
-    header_line, header_text = rows[0]
-    header = [name.strip() for name in next(csv.reader([header_text]))]
+    header_line, header, data = checks.csv_header_and_rows(path, ", ".join(PROFILE_COLUMNS))
     if sorted(header) != sorted(PROFILE_COLUMNS):
         raise InputError(f"{path}:{header_line}", f"have the columns {', '.join(PROFILE_COLUMNS)}",
                          header)
     order = [header.index(name) for name in PROFILE_COLUMNS]
     values: list[list[float]] = []
-    for number, line in rows[1:]:
+    for number, line in data:
         cells = [cell.strip() for cell in next(csv.reader([line]))]
         if len(cells) != len(header):
             raise InputError(f"{path}:{number}", f"have {len(header)} values", line)

@@ -270,17 +270,8 @@ def read_aero_table_csv(path: Path | str, source: dict | None = None) -> Tabulat
     (docs/aerodynamics.md); alpha_deg >= 0 starting at 0.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise InputError(str(path), "be UTF-8 text", "binary data") from None
-    rows = [(number, line) for number, line in enumerate(text.splitlines(), start=1)
-            if line.strip() and not line.lstrip().startswith("#")]
-    if not rows:
-        raise InputError(str(path), f"have a header row ({', '.join(TABLE_COLUMNS)}[, cmq])",
-                         "empty file")
-    header_number, header_text = rows[0]
-    header = [name.strip() for name in next(csv.reader([header_text]))]
+    header_number, header, lines = checks.csv_header_and_rows(
+        path, f"{', '.join(TABLE_COLUMNS)}[, cmq]")
     allowed = TABLE_COLUMNS + OPTIONAL_COLUMNS
     unknown = [name for name in header if name not in allowed]
     missing = [name for name in TABLE_COLUMNS if name not in header]
@@ -290,7 +281,7 @@ def read_aero_table_csv(path: Path | str, source: dict | None = None) -> Tabulat
     has_cmq = "cmq" in header
     columns = [name for name in allowed if name in header]
     data = {name: [] for name in columns}
-    for number, line in rows[1:]:
+    for number, line in lines:
         cells = [cell.strip() for cell in next(csv.reader([line]))]
         if len(cells) != len(header):
             raise InputError(f"{path}:{number}", f"have {len(header)} values", line)

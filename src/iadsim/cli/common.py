@@ -7,7 +7,6 @@ from iadsim import config, presets
 from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.simulate import METHODS
 
-
 #: What an absent config section means (documented in ``iadsim presets``).
 SECTION_PRESETS = {"vehicle": {"preset": "paper"}, "case": {"preset": "free-flight"}}
 

@@ -3,8 +3,8 @@
 from pathlib import Path
 
 from iadsim import config, io
-from iadsim.errors import InputError
 from iadsim.cli.common import add_run_arguments, run_config_from_args
+from iadsim.errors import InputError
 from iadsim.simulate import simulate
 
 
