@@ -262,7 +262,29 @@ def from_dict(tables: dict, base_dir: Path | str = ".") -> RunConfig:
     vehicle, kappa_hat, eta_hat = _interface(tables["interface"], vehicle, environment, case)
     solver = _build(SolverOptions, tables.get("solver", {}), "solver", defaults_ok=True)
     return RunConfig(vehicle, environment, case, solver, kappa_hat, eta_hat,
-                     copy.deepcopy(tables))
+                     _recorded_tables(tables, Path(base_dir), solver))
+
+
+def _recorded_tables(tables: dict, base_dir: Path, solver: SolverOptions) -> dict:
+    """The tables as output files record them: every relative ``file`` path made absolute
+    against ``base_dir`` (where it was read from) and every solver setting written out, so
+    the record alone reruns the case, from any folder."""
+
+    def absolute(table: dict) -> dict:
+        out = {}
+        for key, value in table.items():
+            if isinstance(value, dict):
+                out[key] = absolute(value)
+            elif key == "file" and isinstance(value, str) and not Path(value).is_absolute():
+                out[key] = str((base_dir / value).resolve())
+            else:
+                out[key] = copy.deepcopy(value)
+        return out
+
+    recorded = absolute(tables)
+    recorded["solver"] = {f.name: "none" if getattr(solver, f.name) is None
+                          else getattr(solver, f.name) for f in dataclasses.fields(solver)}
+    return recorded
 
 
 def read_toml(path: Path | str) -> dict:

@@ -46,11 +46,14 @@ class BackendOptions:
         A case gives up (status 'failed', termination 'solver-failure') after this many
         steps in one output segment.
     stiff_radius_per_s
-        Threshold of 'auto' [1/s].  An explicit step costs ~1/6 of an implicit one here and
-        Tsit5 is stable up to |lambda| dt ~ 3.3, so explicit wins below ~1000 1/s.
+        Threshold of 'auto' [1/s].  Tsit5 is stable up to |lambda| dt ~ 3.3, so its steps
+        grow with the radius (~5600 per 20 s flight at 700-1000 1/s, 3.8 us per case-step
+        batched), while Kvaerno4 needs ~2000 at any radius but at ~6x the cost per step:
+        explicit wins below ~1000 1/s (measurements in docs/sweeps.md).
     implicit_pcoeff, implicit_icoeff
-        PID step-size coefficients for the implicit solver (a PI controller halves the
-        rejected steps of the stiff cases against the default I controller).
+        PID step-size coefficients for the implicit solver.  With the default I controller
+        Kvaerno5 rejected ~30 % of its steps on the stiff free flights (neutral C_mQ); the
+        PI controller and Kvaerno4 (5 stages against 7) reject ~2 %.
 
     Notes
     -----
@@ -60,7 +63,7 @@ class BackendOptions:
 
     solver: str = "auto"
     soft_solver: str = "tsit5"
-    stiff_solver: str = "kvaerno5"
+    stiff_solver: str = "kvaerno4"
     rtol: float = 1e-6
     atol_angle_rad: float = 1e-7
     atol_rate_rad_s: float = 1e-6

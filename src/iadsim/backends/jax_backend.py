@@ -17,7 +17,7 @@ interface (high kappa_hat, eta_hat) has eigenvalues of several thousand 1/s whil
 aerodynamic pitch periods are ~0.5 s; an explicit solver is then held to steps of ~1e-3 s
 by stability, not accuracy.  Callers group cases by the spectral radius of the Jacobian at
 the initial state (:func:`spectral_radius`): explicit Tsit5 below
-:attr:`BackendOptions.stiff_radius_per_s`, L-stable implicit Kvaerno5 above.  Each group is
+:attr:`BackendOptions.stiff_radius_per_s`, L-stable implicit Kvaerno4 above.  Each group is
 its own compiled program, so soft cases pay nothing for the stiff corner.
 """
 
@@ -26,7 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import jax
 
@@ -447,6 +447,8 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
         controller = diffrax.PIDController(rtol=options.rtol, atol=atol)
     successful = diffrax.RESULTS.successful._value
     event_occurred = diffrax.RESULTS.event_occurred._value
+    max_steps_reached = diffrax.RESULTS.max_steps_reached._value
+    nonfinite = diffrax.RESULTS.nonfinite._value
     failure = TERMINATIONS.index("solver-failure")
 
     def segment(eom, stop_mach, alpha_limit, y, dt0, frozen, t0, t1, ts):
@@ -463,7 +465,12 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
         else:
             reason = stop_codes[jnp.argmax(_stop_margins(sol.ys[1][0], args, structure))]
             which = jnp.where(jnp.asarray(sol.event_mask), reason, 0)
-        return (sol.ys[0], sol.ts[1][0], sol.ys[1][0], which, sol.result._value,
+        # A NaN or inf in the vector field makes diffrax reject every step (its error
+        # estimate is then inf) until max_steps: report it as what it is.
+        slope = _vector_field(sol.ts[1][0], sol.ys[1][0], args)
+        result = jnp.where((sol.result._value == max_steps_reached)
+                           & ~jnp.all(jnp.isfinite(slope)), nonfinite, sol.result._value)
+        return (sol.ys[0], sol.ts[1][0], sol.ys[1][0], which, result,
                 sol.stats["num_steps"], sol.stats["num_accepted_steps"],
                 sol.stats["num_rejected_steps"])
 
@@ -579,21 +586,65 @@ def spectral_radius(batch: Batch) -> np.ndarray:
     return np.max(np.abs(values), axis=1)
 
 
-def reduced_eigenvalues(eom: EquationsOfMotion, y, embed, project) -> np.ndarray:
-    """Eigenvalues (n, k) of ``project @ J @ embed`` at states ``y`` (n, 8).
+#: The coordinates of :mod:`iadsim.analysis.modes` (its ``COORDINATES``), in order.
+MODAL_COORDINATES = ("speed_m_s", "alpha_rad", "q_rad_s", "q_iad_rad_s", "delta_theta_rad",
+                     "theta_rad", "altitude_m")
 
-    ``embed`` (8, k) and ``project`` (k, 8) map the reduced coordinates of
-    :mod:`iadsim.analysis.modes` to the state and back, so the eigenvalues are those of
-    :func:`iadsim.analysis.modes.linear_modes` (there by central differences, here by AD).
+
+def _modal_state(z, y_ref, rigid: bool):
+    """Full state from the modal coordinates (downrange kept at the reference)."""
+    speed, alpha, q_rate, q_iad, delta_theta, theta, altitude = z
+    if rigid:
+        q_iad, delta_theta = q_rate, 0.0 * q_rate
+    return jnp.stack([speed * jnp.cos(alpha), speed * jnp.sin(alpha), q_rate, q_iad, theta,
+                      theta - delta_theta, altitude, y_ref[7]])
+
+
+def _modal_rates(y, dydt):
+    """Time derivatives of the modal coordinates from the state and its derivative."""
+    u, w = y[0], y[1]
+    speed_sq = u * u + w * w
+    return jnp.stack([(u * dydt[0] + w * dydt[1]) / jnp.sqrt(speed_sq),
+                      (u * dydt[1] - w * dydt[0]) / speed_sq, dydt[2], dydt[3],
+                      dydt[4] - dydt[5], dydt[4], dydt[6]])
+
+
+@partial(jax.jit, static_argnames=("keep", "rigid"))
+def _modal_jacobians(eom, y_ref, keep: tuple, rigid: bool):
+    def one(eom_i, y_i):
+        u, w = y_i[0], y_i[1]
+        z_ref = jnp.stack([jnp.sqrt(u * u + w * w), jnp.arctan2(w, u), y_i[2], y_i[3],
+                           y_i[4] - y_i[5], y_i[4], y_i[6]])
+
+        def rates(z):
+            y = _modal_state(z, y_i, rigid)
+            return _modal_rates(y, eom_i(0.0, y, xp=XP))
+
+        full = jax.jacfwd(rates)(z_ref)
+        index = jnp.asarray(keep)
+        return full[index][:, index]
+
+    return jax.vmap(one)(eom, y_ref)
+
+
+def modal_eigenvalues(eom: EquationsOfMotion, y_ref, coordinates) -> np.ndarray:
+    """Eigenvalues (n, k) of the linearised motion at states ``y_ref`` (n, 8).
+
+    The Jacobian is taken in the coordinates of :func:`iadsim.analysis.modes.linearise`
+    (airspeed, angle of attack, pitch rates, hinge angle, common pitch, altitude), reduced
+    to ``coordinates`` (the ones that linearisation keeps), by forward-mode AD instead of
+    central differences, vmapped over the cases.  At a trim the coordinates do not matter;
+    at a frozen point of a decelerating flight they do, hence the same ones.
     """
-    full = jnp.asarray(jacobians(eom, y))
-    reduced = jnp.einsum("ij,njk,kl->nil", jnp.asarray(project), full, jnp.asarray(embed))
-    return np.asarray(_eigenvalues(reduced))
+    keep = tuple(MODAL_COORDINATES.index(name) for name in coordinates)
+    rigid = bool(eom.vehicle.rigid)
+    matrices = _modal_jacobians(eom, jnp.asarray(y_ref, dtype=float), keep, rigid)
+    return np.asarray(_eigenvalues(matrices))
 
 
 __all__ = [
     "BackendOptions", "Batch", "BatchResult", "Interface", "SOLVERS", "STATUSES", "Structure",
     "TERMINATIONS", "XP", "broadcast_batch", "concatenate_batches", "jacobians",
-    "output_times", "reduced_eigenvalues", "register_pytrees", "solve_batch",
+    "modal_eigenvalues", "output_times", "register_pytrees", "solve_batch",
     "spectral_radius", "with_interface",
 ]

@@ -10,8 +10,9 @@ the same inputs, so the results do not depend on the runner (tests/integration).
 - :class:`DaskRunner`: a ``dask.distributed`` client, to a scheduler address or to a
   ``LocalCluster`` of worker processes started here.
 
-Worker processes get single-threaded XLA (one core each): parallelism comes from the
-processes, and two processes each spreading over both cores would only contend.
+Worker processes get single-threaded XLA and BLAS (one core each): parallelism comes from
+the processes, and two processes each spreading over both cores only contend (a threaded
+BLAS made the fits five times slower on a loaded machine).
 """
 
 from __future__ import annotations
@@ -33,8 +34,52 @@ def worker_environment() -> dict[str, str]:
             "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-def _init_worker(environment: dict[str, str]) -> None:
-    os.environ.update(environment)
+class _EnvironmentProcess(multiprocessing.context.SpawnProcess):
+    """A spawned process started with extra environment variables (``_environment``)."""
+
+    _environment: dict = {}
+
+    def start(self):
+        with _temporary_environment(self._environment):
+            super().start()
+
+
+class _EnvironmentSpawnContext:
+    """The *spawn* multiprocessing context, whose processes start with ``environment``.
+
+    Thread counts of BLAS (used by the fits) and XLA must be set before the child imports
+    numpy or JAX, i.e. in the environment it is started with; the parent's own environment
+    is restored right after each start.
+    """
+
+    def __init__(self, environment: dict[str, str]) -> None:
+        self._context = multiprocessing.get_context("spawn")
+        self._environment = dict(environment)
+
+    def Process(self, *args, **kwargs):  # noqa: N802 (the multiprocessing API name)
+        process = _EnvironmentProcess(*args, **kwargs)
+        process._environment = self._environment
+        return process
+
+    def __getattr__(self, name):
+        return getattr(self._context, name)
+
+
+class _temporary_environment:  # noqa: N801 (a context manager used like a function)
+    def __init__(self, environment: dict[str, str]) -> None:
+        self.environment = environment
+        self.saved: dict = {}
+
+    def __enter__(self):
+        self.saved = {key: os.environ.get(key) for key in self.environment}
+        os.environ.update(self.environment)
+
+    def __exit__(self, *exc) -> None:
+        for key, value in self.saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
 
 
 def default_workers() -> int:
@@ -71,8 +116,7 @@ class ProcessRunner:
     def __init__(self, workers: int) -> None:
         self.workers = workers
         self._pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_init_worker, initargs=(worker_environment(),))
+            max_workers=workers, mp_context=_EnvironmentSpawnContext(worker_environment()))
 
     def submit(self, fn, *args):
         return self._pool.submit(fn, *args)
@@ -114,10 +158,16 @@ class DaskRunner:
         elif address is not None:
             self._client = Client(address)
         else:
+            import dask
+
+            # Set before the worker processes spawn (dask's pre-spawn-environ); the Nanny
+            # writes them into this process's environment, which is restored afterwards.
             environment = worker_environment()
-            self._cluster = LocalCluster(n_workers=workers or default_workers(),
-                                         threads_per_worker=1, processes=True,
-                                         dashboard_address=None, env=environment)
+            with _temporary_environment(environment), dask.config.set(
+                    {"distributed.nanny.pre-spawn-environ": environment}):
+                self._cluster = LocalCluster(n_workers=workers or default_workers(),
+                                             threads_per_worker=1, processes=True,
+                                             dashboard_address=None)
             self._client = Client(self._cluster)
         self.workers = len(self._client.scheduler_info().get("workers", {})) or (workers or 1)
 

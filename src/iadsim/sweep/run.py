@@ -239,10 +239,10 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
 def linear_map(spec: SweepSpec) -> dict[str, np.ndarray]:
     """Modes of the linearisation at each case's trim (no integration).
 
-    The Jacobian is the vector field's, by forward-mode AD, vmapped over the cases; it is
-    reduced to the coordinates :func:`iadsim.analysis.modes.linearise` keeps for the case
-    (same embedding), so the eigenvalues are those of
-    :func:`iadsim.analysis.modes.linear_modes`.
+    The Jacobian is the vector field's, by forward-mode AD, vmapped over the cases, in the
+    coordinates :func:`iadsim.analysis.modes.linearise` keeps for the case, so the
+    eigenvalues are those of :func:`iadsim.analysis.modes.linear_modes`
+    (:func:`iadsim.backends.jax_backend.modal_eigenvalues`).
     """
     from iadsim.analysis import modes as modes_module
     from iadsim.backends import jax_backend as jb
@@ -256,12 +256,11 @@ def linear_map(spec: SweepSpec) -> dict[str, np.ndarray]:
             eom = equations_for(group.vehicle_at(0), group.environment, group.case)
             trim = modes_module.trim_state(group.environment, group.case)
             coordinates = modes_module.linearise(eom, trim).coordinates
-            embed, project = modes_module._embedding(coordinates, group.vehicle.rigid)
             batch = jb.broadcast_batch(equations_for(group.vehicle, group.environment,
                                                      group.case), trim, None, None,
                                        group.indices.size, _structure(group.case))
             batch = jb.with_interface(batch, group.kappa_nm_per_rad, group.eta_nms_per_rad)
-            values = jb.reduced_eigenvalues(batch.eom, batch.y0, embed, project)
+            values = jb.modal_eigenvalues(batch.eom, batch.y0, coordinates)
             for row, index in enumerate(group.indices):
                 mode_values[index] = values[row]
     width = max(v.size for v in mode_values)

@@ -176,8 +176,6 @@ class Axis:
                 checks.one_of(f"{self.name}.values", value, CMQ_SETTINGS)
         else:
             values = tuple(checks.finite(f"{self.name}.values", v) for v in values)
-        if len(set(values)) != len(values):
-            raise InputError(f"{self.name}.values", "not repeat a value", list(values))
         object.__setattr__(self, "values", values)
 
     @property
@@ -301,6 +299,10 @@ class SweepSpec:
                                  "(see docs/sweeps.md)", axis.name, _hint(axis.name, allowed))
         if len(set(swept)) != len(swept):
             raise InputError("axes", "name each parameter once", swept)
+        for axis in self.axes:  # (listed points may repeat values; grid axes may not)
+            if len(set(axis.values)) != axis.size:
+                raise InputError(f"{axis.name}.values", "not repeat a value on a grid axis",
+                                 list(axis.values))
         for key, value in self.base:
             if key in BASE_SWITCHES:
                 if key == "case.duration_s":

@@ -1,0 +1,237 @@
+"""Batched JAX backend against a plain loop of SciPy ``solve_ivp``, side by side.
+
+The same sample of cases spanning the map (kappa_hat 1e-3..1e3 and eta_hat 0.05..5, both
+log-uniform, seeded) is integrated
+
+- by the SciPy reference path, one case after the other (``iadsim.simulate``: LSODA,
+  NumPy right-hand side, rtol 1e-8, atol 1e-10), and
+- by the batched backend in this same process: cases grouped by stiffness as a sweep does
+  (Tsit5 / Kvaerno4), one compiled call per group.
+
+Reported per case kind: cases per second of each (integration only, after compilation for
+the batched path), their ratio, the compile time separately, and the largest deviations
+of alpha(t) (same 200 /s grid) and of the fitted B (eq 28, both fits accepted).
+
+``--maps`` also times the issue's map targets with the CLI in fresh processes (compile
+included): a 32 x 32 constant-velocity map with fits, the three 32 x 32 free-flight maps
+(cmq all) and a 256 x 256 linearised map.
+
+Usage::
+
+    python benchmarks/bench_backends.py [--cases 32] [--json out.json] [--maps]
+
+Not a test: numbers depend on the machine and its load (they are printed with the CPU
+count and the load average).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def sample(case: str, count: int, seed: int, cmq: str):
+    """(kappa_hat, eta_hat) pairs, log-uniform over the map."""
+    rng = np.random.default_rng([seed, 0 if case == "free-flight" else 1])
+    kappa_hat = 10.0 ** rng.uniform(-3.0, 3.0, count)
+    eta_hat = 10.0 ** rng.uniform(np.log10(0.05), np.log10(5.0), count)
+    return list(zip(kappa_hat.tolist(), eta_hat.tolist(), [cmq] * count, strict=True))
+
+
+def run_scipy(case: str, points):
+    from iadsim import SolverOptions, presets, simulate
+
+    options = SolverOptions(method="LSODA", rtol=1e-8, atol=1e-10)
+    trajectories, seconds = [], []
+    for kappa_hat, eta_hat, cmq in points:
+        scenario = presets.paper_scenario(case, kappa_hat, eta_hat, cmq)
+        start = time.perf_counter()
+        trajectories.append(simulate(scenario.vehicle, scenario.environment, scenario.case,
+                                     options))
+        seconds.append(time.perf_counter() - start)
+    return trajectories, seconds
+
+
+def run_jax(case: str, points):
+    from iadsim.backends import BackendOptions
+    from iadsim.backends import jax_backend as jb
+    from iadsim.sweep.run import build_batch
+    from iadsim.sweep.spec import Axis, SweepSpec
+
+    spec = SweepSpec(case=case, points=(Axis("kappa_hat", tuple(p[0] for p in points)),
+                                        Axis("eta_hat", tuple(p[1] for p in points)),
+                                        Axis("cmq", tuple(p[2] for p in points))))
+    options = BackendOptions()
+    start = time.perf_counter()
+    batch, _, _ = build_batch(spec, np.arange(spec.size))
+    radius = jb.spectral_radius(batch)
+    plan_s = time.perf_counter() - start
+    solvers = np.array([options.solver_for(r) for r in radius])
+    series, compile_s, run_s, groups = [None] * spec.size, {}, 0.0, {}
+    for name in sorted(set(solvers.tolist())):
+        rows = np.flatnonzero(solvers == name)
+        part = batch.take(rows)
+        start = time.perf_counter()
+        jb.solve_batch(part, options, name)  # compiles
+        first = time.perf_counter() - start
+        start = time.perf_counter()
+        result = jb.solve_batch(part, options, name)
+        steady = time.perf_counter() - start
+        compile_s[name] = first - steady
+        run_s += steady
+        groups[name] = {"cases": int(rows.size), "seconds": steady,
+                        "max_steps": int(result.num_steps.max())}
+        for j, row in enumerate(rows):
+            series[row] = (result, j)
+    return series, run_s, compile_s, plan_s, groups, radius
+
+
+def compare(points, trajectories, series):
+    from iadsim.analysis.fit import fit_decay
+    from iadsim.backends import TERMINATIONS
+
+    worst_alpha, worst_b, fits, mismatched = 0.0, 0.0, 0, []
+    per_case = []
+    for index, reference in enumerate(trajectories):
+        result, j = series[index]
+        time_s, alpha = result.series(j)
+        row = {"kappa_hat": points[index][0], "eta_hat": points[index][1],
+               "solver": result.solver, "termination_scipy": reference.termination,
+               "termination_jax": TERMINATIONS[int(result.termination[j])]}
+        if not reference.ok or result.status[j] != 0:
+            row["note"] = "a path failed"
+            per_case.append(row)
+            continue
+        if time_s.size != reference.time_s.size or row["termination_scipy"] != \
+                row["termination_jax"]:
+            mismatched.append(index)
+        count = min(time_s.size, reference.time_s.size)
+        d_alpha = float(np.max(np.abs(alpha[:count] - reference["alpha_deg"][:count])))
+        worst_alpha = max(worst_alpha, d_alpha)
+        ours = fit_decay(time_s, alpha)
+        theirs = fit_decay(reference.time_s, reference["alpha_deg"])
+        row.update(max_abs_dalpha_deg=d_alpha, b_scipy=theirs.b_long_per_s,
+                   b_jax=ours.b_long_per_s, accepted_scipy=theirs.accepted,
+                   accepted_jax=ours.accepted)
+        if ours.accepted and theirs.accepted:
+            fits += 1
+            d_b = abs(ours.b_long_per_s - theirs.b_long_per_s)
+            worst_b = max(worst_b, d_b)
+            row["abs_db_per_s"] = d_b
+        per_case.append(row)
+    return worst_alpha, worst_b, fits, mismatched, per_case
+
+
+def bench_case(case: str, count: int, seed: int, cmq: str) -> dict:
+    points = sample(case, count, seed, cmq)
+    series, jax_s, compile_s, plan_s, groups, radius = run_jax(case, points)
+    trajectories, scipy_each = run_scipy(case, points)
+    scipy_s = float(np.sum(scipy_each))
+    worst_alpha, worst_b, fits, mismatched, per_case = compare(points, trajectories, series)
+    return {
+        "case": case, "cases": count, "cmq": cmq,
+        "scipy_seconds": scipy_s, "scipy_cases_per_s": count / scipy_s,
+        "scipy_slowest_case_s": float(np.max(scipy_each)),
+        "jax_seconds": jax_s, "jax_cases_per_s": count / jax_s,
+        "ratio": scipy_s / jax_s,
+        "compile_seconds": compile_s, "plan_seconds_incl_jacobian_compile": plan_s,
+        "jax_groups": groups,
+        "max_abs_dalpha_deg": worst_alpha, "max_abs_db_per_s": worst_b,
+        "fits_compared": fits, "termination_or_length_mismatches": mismatched,
+        "per_case": per_case,
+    }
+
+
+MAPS = {
+    "constant_velocity_32x32_fits": ["--case", "constant-velocity", "--kappa-hat",
+                                     "1e-3:1e3:32", "--eta-hat", "0.05:5:32", "--log",
+                                     "--cmq", "stable"],
+    "free_flight_3x32x32_fits": ["--case", "free-flight", "--kappa-hat", "1e-3:1e3:32",
+                                 "--eta-hat", "0.05:5:32", "--log", "--cmq", "all"],
+    "linearised_256x256": ["--case", "constant-velocity", "--kappa-hat", "1e-3:1e3:256",
+                           "--eta-hat", "0.05:5:256", "--log", "--cmq", "stable",
+                           "--linear-only"],
+}
+
+
+def time_maps(names) -> dict:
+    """Wall time of ``iadsim sweep`` for each map, in a fresh process (compile included)."""
+    out = {}
+    for name in names:
+        with tempfile.TemporaryDirectory() as directory:
+            target = Path(directory) / f"{name}.nc"
+            command = [sys.executable, "-m", "iadsim", "sweep", *MAPS[name], "-o", str(target),
+                       "--no-progress"]
+            start = time.perf_counter()
+            done = subprocess.run(command, capture_output=True, text=True)
+            wall = time.perf_counter() - start
+            out[name] = {"wall_seconds": wall, "returncode": done.returncode,
+                         "summary": done.stdout.strip().splitlines()[-1:] or done.stderr[-500:]}
+            print(f"  {name}: {wall:.1f} s  {out[name]['summary']}", flush=True)
+    return out
+
+
+def machine() -> dict:
+    import diffrax
+    import jax
+    import scipy
+
+    from iadsim import __version__
+
+    return {"platform": platform.platform(), "python": platform.python_version(),
+            "cpus": os.cpu_count(), "load_average_1_5_15": os.getloadavg(),
+            "iadsim": __version__, "jax": jax.__version__, "diffrax": diffrax.__version__,
+            "scipy": scipy.__version__, "numpy": np.__version__}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", type=int, default=32, help="cases per case kind")
+    parser.add_argument("--seed", type=int, default=2024)
+    parser.add_argument("--cmq", default="stable", choices=("stable", "neutral", "unstable"))
+    parser.add_argument("--case", choices=("free-flight", "constant-velocity", "both"),
+                        default="both")
+    parser.add_argument("--maps", nargs="*", choices=sorted(MAPS), default=None,
+                        help="also time these map targets with the CLI (default: all)")
+    parser.add_argument("--json", type=Path, help="write the results here")
+    args = parser.parse_args(argv)
+    kinds = ("free-flight", "constant-velocity") if args.case == "both" else (args.case,)
+    report = {"machine": machine(), "results": []}
+    print(f"{report['machine']['cpus']} CPUs, load {report['machine']['load_average_1_5_15']}")
+    for case in kinds:
+        result = bench_case(case, args.cases, args.seed, args.cmq)
+        report["results"].append(result)
+        compile_text = ", ".join(f"{k} {v:.1f} s" for k, v in result["compile_seconds"].items())
+        plan = result["plan_seconds_incl_jacobian_compile"]
+        slowest = result["scipy_slowest_case_s"]
+        print(f"{case}: {result['cases']} cases\n"
+              f"  SciPy LSODA loop : {result['scipy_cases_per_s']:8.2f} cases/s "
+              f"({result['scipy_seconds']:.1f} s, slowest case {slowest:.1f} s)\n"
+              f"  batched JAX      : {result['jax_cases_per_s']:8.2f} cases/s "
+              f"({result['jax_seconds']:.2f} s; groups {result['jax_groups']})\n"
+              f"  ratio            : {result['ratio']:8.1f} x\n"
+              f"  compile          : {compile_text} (+ plan {plan:.1f} s)\n"
+              f"  max |d alpha|    : {result['max_abs_dalpha_deg']:.2e} deg\n"
+              f"  max |d B|        : {result['max_abs_db_per_s']:.2e} 1/s over "
+              f"{result['fits_compared']} accepted fits; mismatches "
+              f"{result['termination_or_length_mismatches']}", flush=True)
+    if args.maps is not None:
+        print("map targets (iadsim sweep, fresh process, compile included):")
+        report["maps"] = time_maps(args.maps or sorted(MAPS))
+    if args.json:
+        args.json.write_text(json.dumps(report, indent=1, default=float))
+        print(f"-> {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,157 @@
+"""A sweep killed part-way (SIGKILL, no chance to clean up) and rerun loses nothing,
+recomputes nothing, and ends with the dataset of an uninterrupted run, bit for bit.
+
+The sweep runs as ``python -m iadsim sweep`` in its own process group with two local worker
+processes (the CLI default on two cores).  The grid has four soft cases, which the plan
+puts first, and three very stiff ones (kappa_hat >= 1e8: ~1e5 Tsit5 steps, about a second
+each): the kill lands once three chunk files exist, while the stiff chunks are still
+being integrated.  The rerun uses one process: where a chunk runs does not change it.
+"""
+
+import hashlib
+import os
+import re
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep import load, run_sweep
+from iadsim.sweep.store import default_directory
+
+SPEC_TOML = textwrap.dedent("""\
+    case = "constant-velocity"
+
+    [base]
+    cmq = "stable"
+    eta_hat = 0.5
+    "case.duration_s" = 1.0
+
+    [axes.kappa_hat]
+    values = [0.1, 1.0, 10.0, 100.0, 1.0e8, 2.0e8, 4.0e8]
+
+    [solver]
+    solver = "tsit5"
+    chunk_size = 1
+    """)
+CASES = 7
+#: Kill once this many chunks are stored: soft ones done, the stiff ones in flight.
+KILL_AFTER_CHUNKS = 3
+START_TIMEOUT_S = 180.0
+
+
+def sweep_command(spec_path, output, workers):
+    return [sys.executable, "-m", "iadsim", "sweep", str(spec_path), "-o", str(output),
+            "--workers", str(workers), "--no-progress", "--no-csv"]
+
+
+def environment():
+    return {**os.environ, "OPENBLAS_NUM_THREADS": "1", "JAX_PLATFORMS": "cpu"}
+
+
+def chunk_files(output):
+    directory = default_directory(output)
+    return sorted(directory.glob("chunk-*.npz")) if directory.exists() else []
+
+
+def fingerprint(paths):
+    """name -> (inode, mtime in ns, SHA-256 of the bytes)."""
+    out = {}
+    for path in paths:
+        stat = path.stat()
+        out[path.name] = (stat.st_ino, stat.st_mtime_ns,
+                          hashlib.sha256(path.read_bytes()).hexdigest())
+    return out
+
+
+def assert_datasets_identical(expected, actual):
+    """Same variables, coordinates and attributes; every value equal bit for bit (NaN where
+    NaN)."""
+    assert expected.attrs == actual.attrs
+    assert set(expected.variables) == set(actual.variables)
+    for name in expected.variables:
+        want, got = expected[name], actual[name]
+        assert want.dims == got.dims, name
+        assert want.attrs == got.attrs, name
+        want, got = want.values, got.values
+        assert want.dtype == got.dtype, name
+        if want.dtype.kind == "f":
+            nan = np.isnan(want)
+            assert np.array_equal(nan, np.isnan(got)), name
+            assert want[~nan].tobytes() == got[~nan].tobytes(), name
+        else:
+            np.testing.assert_array_equal(got, want, err_msg=name)
+
+
+def kill_part_way(command, output):
+    process = subprocess.Popen(command, env=environment(), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + START_TIMEOUT_S
+    try:
+        while len(chunk_files(output)) < KILL_AFTER_CHUNKS:
+            if process.poll() is not None:
+                pytest.fail(f"the sweep ended before it could be killed: rc {process.returncode}\n"
+                            f"{process.stderr.read().decode()}")
+            if time.monotonic() > deadline:
+                pytest.fail("too few chunk files within the start-up timeout")
+            time.sleep(0.005)
+        os.killpg(process.pid, signal.SIGKILL)  # the CLI and its worker processes
+    finally:
+        if process.poll() is None:
+            try:
+                os.killpg(process.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+        process.communicate()
+    return process.returncode
+
+
+def resumed_counts(stdout):
+    match = re.search(r"(\d+) cases \((\d+) computed(?:, (\d+) resumed)?\), (\d+) failed", stdout)
+    assert match, stdout
+    cases, computed, resumed, failed = match.groups()
+    return int(cases), int(computed), int(resumed or 0), int(failed)
+
+
+def test_killed_sweep_resumes_to_the_uninterrupted_dataset(tmp_path):
+    spec_path = tmp_path / "spec.toml"
+    spec_path.write_text(SPEC_TOML)
+    spec = load(spec_path)
+    assert spec.size == CASES
+    output = tmp_path / "killed" / "sweep.nc"
+    output.parent.mkdir()
+
+    returncode = kill_part_way(sweep_command(spec_path, output, workers=2), output)
+    assert returncode == -signal.SIGKILL
+    survivors = chunk_files(output)
+    before = fingerprint(survivors)
+    # Interrupted part-way: some chunks but not all, and no dataset yet.
+    print(f"chunks that survived the kill: {len(before)} of {CASES}")
+    assert KILL_AFTER_CHUNKS <= len(before) < CASES, sorted(before)
+    assert not output.exists()
+    for path in survivors:  # every surviving chunk is complete and readable
+        with np.load(path, allow_pickle=False) as chunk:
+            assert chunk["case_index"].shape == (1,)
+            assert set(chunk.files) >= set(sweep_dataset.RESULTS)
+
+    rerun = subprocess.run(sweep_command(spec_path, output, workers=1), env=environment(),
+                           capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    cases, computed, resumed, failed = resumed_counts(rerun.stdout)
+    # Nothing finished was recomputed, nothing was lost.
+    assert (cases, resumed, computed, failed) == (CASES, len(before), CASES - len(before), 0)
+    assert fingerprint(survivors) == before  # the survivors were not rewritten
+    assert len(chunk_files(output)) == CASES
+
+    # The uninterrupted run: in this process, serially, in a fresh store.
+    reference_path = tmp_path / "reference" / "sweep.nc"
+    dataset, summary = run_sweep(spec, reference_path, workers=1)
+    assert summary.complete and summary.computed_cases == CASES
+    resumed_dataset = sweep_dataset.read(output)
+    assert set(resumed_dataset["status"].values) == {"success"}
+    assert_datasets_identical(sweep_dataset.read(reference_path), resumed_dataset)

@@ -1,0 +1,158 @@
+"""Sweeps end to end: dataset contents, resumption after an interruption, the CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from iadsim.cli import main
+from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep.run import run_sweep
+from iadsim.sweep.spec import Axis, SweepSpec, from_json
+from iadsim.sweep.store import ChunkStore
+
+pytest.importorskip("iadsim.backends.jax_backend")
+
+
+def small_spec(**changes):
+    """3 x 3 constant-velocity cases, 1 s long, all soft: 5 chunks of 2."""
+    settings = dict(case="constant-velocity",
+                    axes=(Axis.log("kappa_hat", 0.01, 1.0, 3), Axis("eta_hat", (0.5, 1.0, 2.0))),
+                    base={"cmq": "stable", "case.duration_s": 1.0}, chunk_size=2)
+    settings.update(changes)
+    return SweepSpec(**settings)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted serial run."""
+    path = tmp_path_factory.mktemp("reference") / "ref.nc"
+    dataset, summary = run_sweep(small_spec(), path, workers=1)
+    return path, dataset, summary
+
+
+def test_dataset_has_named_dimensions_units_and_the_config(reference):
+    path, dataset, summary = reference
+    assert summary.complete and summary.cases == 9 and summary.failures == 0
+    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 3}
+    for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "r2", "fit_accepted",
+                 "linear_decay_per_s", "regime", "final_time_s", "termination", "status"):
+        assert dataset[name].dims == ("kappa_hat", "eta_hat")
+        assert dataset[name].attrs["long_name"]
+    assert dataset["b1_per_s"].attrs["units"] == "1/s"
+    assert dataset["kappa_nm_per_rad"].attrs["units"] == "N m/rad"
+    assert dataset["eta_nms_per_rad"].dims == ("kappa_hat", "eta_hat")
+    assert from_json(dataset.attrs["spec_json"]) == small_spec()
+    base = json.loads(dataset.attrs["base_config_json"])
+    assert base["vehicle"]["aeroshell"]["mass_kg"] == 2648.0
+    assert dataset.attrs["iadsim_version"]
+    # Physics, not just shapes: 1 s of a stable case runs to its duration, and kappa
+    # scales with kappa_hat (eq 25).
+    assert np.all(dataset["termination"] == "duration")
+    np.testing.assert_allclose(dataset["final_time_s"], 1.0, rtol=0, atol=1e-12)
+    kappa = dataset["kappa_nm_per_rad"].isel(eta_hat=0).values
+    np.testing.assert_allclose(kappa / kappa[0], dataset["kappa_hat"] / 0.01, rtol=1e-13)
+    # The file holds the same thing.
+    xr.testing.assert_identical(sweep_dataset.read(path), dataset)
+
+
+def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, reference):
+    _, uninterrupted, _ = reference
+    spec = small_spec()
+    path = tmp_path / "resumed.nc"
+    partial, summary = run_sweep(spec, path, workers=1, stop_after_chunks=2)
+    assert partial is None and not summary.complete and summary.computed_cases == 4
+    store = ChunkStore(tmp_path / "resumed.nc.chunks", spec.content_hash())
+    assert store.completed() == {0, 1}
+    # A killed writer leaves at most a temporary file; another spec's chunks are not ours.
+    (store.directory / ".chunk-leftover.npz.tmp").write_bytes(b"garbage")
+    ChunkStore(store.directory, "0" * 16).write(3, {"case_index": np.array([0])})
+    dataset, summary = run_sweep(spec, path, workers=1)
+    assert summary.resumed_cases == 4 and summary.computed_cases == 5 and summary.complete
+    xr.testing.assert_identical(dataset, uninterrupted)
+    for name in dataset.data_vars:  # bit for bit, NaNs included
+        np.testing.assert_array_equal(dataset[name].values, uninterrupted[name].values)
+    # Rerunning a finished sweep computes nothing.
+    again, summary = run_sweep(spec, path, workers=1)
+    assert summary.computed_cases == 0
+    xr.testing.assert_identical(again, uninterrupted)
+
+
+def test_local_processes_give_the_serial_result(tmp_path, reference):
+    _, serial, _ = reference
+    dataset, summary = run_sweep(small_spec(), tmp_path / "p.nc", workers=2)
+    assert summary.runner == "processes"
+    xr.testing.assert_identical(dataset, serial)
+
+
+def test_list_dimension_and_other_parameters(tmp_path):
+    spec = SweepSpec(case="free-flight", base={"cmq": "neutral", "case.duration_s": 0.5,
+                                               "eta_hat": 1.0},
+                     points=(Axis("kappa_hat", (0.1, 1.0)), Axis("initial.alpha_deg", (2.0, 6.0))),
+                     chunk_size=4, fit=False)
+    dataset, _ = run_sweep(spec, workers=1)
+    assert dataset.sizes == {"point": 2}
+    assert dataset["initial__alpha_deg"].dims == ("point",)
+    assert dataset["initial__alpha_deg"].attrs["units"] == "deg"
+    # A 0.5 s free flight starts at the given alpha and moves away from it.
+    assert np.all(dataset["termination"] == "duration")
+    assert np.all(np.isnan(dataset["b1_per_s"]))  # fits off
+    assert math.isfinite(float(dataset["final_alpha_deg"][0]))
+
+
+def test_linear_only_map(tmp_path):
+    spec = SweepSpec(case="constant-velocity", base={"cmq": "stable"}, linear_only=True,
+                     axes=(Axis.log("kappa_hat", 1e-3, 1e3, 5), Axis.log("eta_hat", 0.05, 5.0, 4)))
+    dataset, summary = run_sweep(spec, tmp_path / "lin.nc")
+    assert summary.complete and dataset["mode_decay_per_s"].dims[-1] == "mode"
+    # Stable C_mQ: every oscillatory mode of the trim decays.
+    assert np.all(dataset["linear_decay_per_s"] < 0)
+    # A stiff hinge makes one rigid body: the pitch mode tends to the locked vehicle's.
+    from iadsim import presets
+    from iadsim.analysis.modes import linear_modes
+
+    rigid = presets.paper_scenario("constant-velocity", 1.0, 1.0, "stable", rigid=True)
+    (pitch,) = [m for m in linear_modes(rigid.vehicle, rigid.environment, rigid.case)
+                if m.oscillatory]
+    stiff = dataset["linear_omega_rad_s"].sel(kappa_hat=1e3).values
+    np.testing.assert_allclose(stiff, pitch.omega_rad_s, rtol=0.01)
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+ARGS = ["sweep", "--case", "constant-velocity", "--kappa-hat", "0.01:1:3", "--eta-hat",
+        "0.5:2:2", "--log", "kappa-hat", "--cmq", "stable", "--set", "case.duration_s=1",
+        "--chunk-size", "4", "--workers", "1"]
+
+
+def test_cli_writes_netcdf_and_csv_with_a_summary(tmp_path, capsys):
+    out = tmp_path / "map.nc"
+    assert main([*ARGS, "-o", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "6 cases (6 computed), 0 failed, wall time" in captured.out
+    assert "case" in captured.err  # the progress bar counts cases
+    dataset = sweep_dataset.read(out)
+    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2}
+    frame = __import__("pandas").read_csv(out.with_suffix(".csv"))
+    assert len(frame) == 6 and {"kappa_hat", "eta_hat", "b_long_per_s",
+                                "kappa_nm_per_rad"} <= set(frame.columns)
+    np.testing.assert_allclose(np.sort(frame["b_long_per_s"]),
+                               np.sort(dataset["b_long_per_s"].values.ravel()))
+    assert main([*ARGS, "-o", str(out), "--no-progress"]) == 0
+    assert "6 resumed" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(("extra", "field"), [
+    (["--kappa-hat", "1:0.1:3"], "kappa_hat.lo"),
+    (["--set", "aeroshell.mas_kg=3"], "base"),
+    (["--rtol", "2"], "solver.rtol"),
+])
+def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, field):
+    argv = [*ARGS, *extra, "-o", str(tmp_path / "bad.nc")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("iadsim: error: ") and field in err
+    assert not (tmp_path / "bad.nc").exists()

@@ -1,0 +1,37 @@
+"""Chunks on a real dask.distributed LocalCluster give the serial result, bit for bit."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from iadsim.sweep.run import run_sweep
+from iadsim.sweep.spec import Axis, SweepSpec
+
+pytest.importorskip("iadsim.backends.jax_backend")
+distributed = pytest.importorskip("distributed")
+
+
+def spec():
+    return SweepSpec(case="constant-velocity",
+                     axes=(Axis.log("kappa_hat", 0.01, 1.0, 3), Axis("eta_hat", (0.5, 2.0))),
+                     base={"cmq": "unstable", "case.duration_s": 1.0}, chunk_size=2)
+
+
+def test_local_cluster_matches_serial(tmp_path):
+    serial, _ = run_sweep(spec(), tmp_path / "serial.nc", workers=1)
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        on_cluster, summary = run_sweep(spec(), tmp_path / "dask.nc", client=client)
+        workers = client.scheduler_info()["workers"]
+    assert summary.runner == "dask" and len(workers) == 2
+    xr.testing.assert_identical(on_cluster, serial)
+    for name in serial.data_vars:
+        np.testing.assert_array_equal(on_cluster[name].values, serial[name].values)
+
+
+def test_local_cluster_option_starts_and_stops_its_own_cluster(tmp_path):
+    dataset, summary = run_sweep(spec(), tmp_path / "own.nc", cluster_workers=2)
+    assert summary.runner == "dask" and summary.complete and summary.failures == 0
+    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2}
