@@ -22,7 +22,7 @@ simulate: $(STAMP)
 	$(BIN)/iadsim simulate --case free-flight --kappa-hat 3 --eta-hat 2 --cmq neutral -o out/free-flight-k3-e2.csv
 
 test: $(STAMP)
-	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 -q
+	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadfile -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests

@@ -61,7 +61,12 @@ def run_scipy(case: str, points):
     return trajectories, seconds
 
 
-def run_jax(case: str, points):
+def run_jax(case: str, points, chunk_size: int, threads: int):
+    """Batched solves as a sweep runs them: solver by stiffness, cases sorted by spectral
+    radius and cut into chunks of ``chunk_size`` (the last one padded), ``threads`` chunks
+    at a time (JAX releases the GIL while a compiled call runs)."""
+    from concurrent.futures import ThreadPoolExecutor
+
     from iadsim.backends import BackendOptions
     from iadsim.backends import jax_backend as jb
     from iadsim.sweep.run import build_batch
@@ -76,21 +81,40 @@ def run_jax(case: str, points):
     radius = jb.spectral_radius(batch)
     plan_s = time.perf_counter() - start
     solvers = np.array([options.solver_for(r) for r in radius])
-    series, compile_s, run_s, groups = [None] * spec.size, {}, 0.0, {}
+    chunks = []
     for name in sorted(set(solvers.tolist())):
         rows = np.flatnonzero(solvers == name)
-        part = batch.take(rows)
+        rows = rows[np.argsort(radius[rows], kind="stable")]
+        for first in range(0, rows.size, chunk_size):
+            part = rows[first:first + chunk_size]
+            padded = np.concatenate([part, np.full(chunk_size - part.size, part[-1])])
+            chunks.append((name, part, batch.take(padded)))
+    compile_s = {}
+    for name in sorted(set(solvers.tolist())):
+        first = next(chunk for chunk in chunks if chunk[0] == name)[2]
         start = time.perf_counter()
-        jb.solve_batch(part, options, name)  # compiles
-        first = time.perf_counter() - start
+        jb.solve_batch(first, options, name)  # compiles (if not done yet) and runs
+        with_compile = time.perf_counter() - start
         start = time.perf_counter()
-        result = jb.solve_batch(part, options, name)
-        steady = time.perf_counter() - start
-        compile_s[name] = first - steady
-        run_s += steady
-        groups[name] = {"cases": int(rows.size), "seconds": steady,
-                        "max_steps": int(result.num_steps.max())}
-        for j, row in enumerate(rows):
+        jb.solve_batch(first, options, name)  # runs
+        compile_s[name] = with_compile - (time.perf_counter() - start)
+    series = [None] * spec.size
+
+    def solve(chunk):
+        name, part, sub = chunk
+        return chunk, jb.solve_batch(sub, options, name)
+
+    start = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=threads) as pool:
+        done = list(pool.map(solve, chunks))
+    run_s = time.perf_counter() - start
+    groups = {}
+    for (name, part, _), result in done:
+        group = groups.setdefault(name, {"cases": 0, "chunks": 0, "max_steps": 0})
+        group["cases"] += int(part.size)
+        group["chunks"] += 1
+        group["max_steps"] = max(group["max_steps"], int(result.num_steps.max()))
+        for j, row in enumerate(part):
             series[row] = (result, j)
     return series, run_s, compile_s, plan_s, groups, radius
 
@@ -131,20 +155,23 @@ def compare(points, trajectories, series):
     return worst_alpha, worst_b, fits, mismatched, per_case
 
 
-def bench_case(case: str, count: int, seed: int, cmq: str) -> dict:
+def bench_case(case: str, count: int, seed: int, cmq: str, chunk_size: int,
+               threads: list[int]) -> dict:
     points = sample(case, count, seed, cmq)
-    series, jax_s, compile_s, plan_s, groups, radius = run_jax(case, points)
+    batched = {n: run_jax(case, points, chunk_size, n) for n in threads}
     trajectories, scipy_each = run_scipy(case, points)
     scipy_s = float(np.sum(scipy_each))
+    series = batched[threads[0]][0]
     worst_alpha, worst_b, fits, mismatched, per_case = compare(points, trajectories, series)
+    first = batched[threads[0]]
     return {
-        "case": case, "cases": count, "cmq": cmq,
+        "case": case, "cases": count, "cmq": cmq, "chunk_size": chunk_size,
         "scipy_seconds": scipy_s, "scipy_cases_per_s": count / scipy_s,
         "scipy_slowest_case_s": float(np.max(scipy_each)),
-        "jax_seconds": jax_s, "jax_cases_per_s": count / jax_s,
-        "ratio": scipy_s / jax_s,
-        "compile_seconds": compile_s, "plan_seconds_incl_jacobian_compile": plan_s,
-        "jax_groups": groups,
+        "jax": {str(n): {"seconds": b[1], "cases_per_s": count / b[1],
+                         "ratio": scipy_s / b[1], "groups": b[4]}
+                for n, b in batched.items()},
+        "compile_seconds": first[2], "plan_seconds_incl_jacobian_compile": first[3],
         "max_abs_dalpha_deg": worst_alpha, "max_abs_db_per_s": worst_b,
         "fits_compared": fits, "termination_or_length_mismatches": mismatched,
         "per_case": per_case,
@@ -202,28 +229,35 @@ def main(argv=None) -> int:
                         default="both")
     parser.add_argument("--maps", nargs="*", choices=sorted(MAPS), default=None,
                         help="also time these map targets with the CLI (default: all)")
+    parser.add_argument("--chunk-size", type=int, default=16,
+                        help="cases per compiled batch (sorted by stiffness)")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2],
+                        help="chunks in flight at once in this process (one run each)")
     parser.add_argument("--json", type=Path, help="write the results here")
     args = parser.parse_args(argv)
     kinds = ("free-flight", "constant-velocity") if args.case == "both" else (args.case,)
     report = {"machine": machine(), "results": []}
     print(f"{report['machine']['cpus']} CPUs, load {report['machine']['load_average_1_5_15']}")
     for case in kinds:
-        result = bench_case(case, args.cases, args.seed, args.cmq)
+        result = bench_case(case, args.cases, args.seed, args.cmq, args.chunk_size,
+                            args.threads)
         report["results"].append(result)
         compile_text = ", ".join(f"{k} {v:.1f} s" for k, v in result["compile_seconds"].items())
         plan = result["plan_seconds_incl_jacobian_compile"]
         slowest = result["scipy_slowest_case_s"]
-        print(f"{case}: {result['cases']} cases\n"
-              f"  SciPy LSODA loop : {result['scipy_cases_per_s']:8.2f} cases/s "
-              f"({result['scipy_seconds']:.1f} s, slowest case {slowest:.1f} s)\n"
-              f"  batched JAX      : {result['jax_cases_per_s']:8.2f} cases/s "
-              f"({result['jax_seconds']:.2f} s; groups {result['jax_groups']})\n"
-              f"  ratio            : {result['ratio']:8.1f} x\n"
-              f"  compile          : {compile_text} (+ plan {plan:.1f} s)\n"
-              f"  max |d alpha|    : {result['max_abs_dalpha_deg']:.2e} deg\n"
-              f"  max |d B|        : {result['max_abs_db_per_s']:.2e} 1/s over "
-              f"{result['fits_compared']} accepted fits; mismatches "
-              f"{result['termination_or_length_mismatches']}", flush=True)
+        lines = [f"{case}: {result['cases']} cases (cmq {result['cmq']})",
+                 f"  SciPy LSODA loop     : {result['scipy_cases_per_s']:8.2f} cases/s "
+                 f"({result['scipy_seconds']:.1f} s, slowest case {slowest:.1f} s)"]
+        for threads, jax_result in result["jax"].items():
+            lines.append(f"  batched JAX, {threads} thr. : {jax_result['cases_per_s']:8.2f} "
+                         f"cases/s ({jax_result['seconds']:.2f} s) -> ratio "
+                         f"{jax_result['ratio']:.1f} x")
+        lines += [f"  compile              : {compile_text} (+ plan {plan:.1f} s)",
+                  f"  max |d alpha|        : {result['max_abs_dalpha_deg']:.2e} deg",
+                  f"  max |d B|            : {result['max_abs_db_per_s']:.2e} 1/s over "
+                  f"{result['fits_compared']} accepted fits; mismatches "
+                  f"{result['termination_or_length_mismatches']}"]
+        print("\n".join(lines), flush=True)
     if args.maps is not None:
         print("map targets (iadsim sweep, fresh process, compile included):")
         report["maps"] = time_maps(args.maps or sorted(MAPS))

@@ -64,7 +64,7 @@ def both_paths(request):
 
 def test_the_stiff_corner_goes_to_the_implicit_solver(both_paths):
     case, _, _, solvers = both_paths
-    assert solvers[-1] == "kvaerno4" and solvers[-2] == "kvaerno4"
+    assert solvers[-1] == "rodas4" and solvers[-2] == "rodas4"
     assert solvers[0] == "tsit5"
 
 

@@ -14,7 +14,8 @@ from iadsim import checks
 from iadsim.errors import InputError
 
 EXPLICIT = ("tsit5", "dopri5", "dopri8")
-IMPLICIT = ("kvaerno3", "kvaerno4", "kvaerno5")
+#: Stiff solvers: the Rosenbrock method of the backend, and diffrax's ESDIRK methods.
+IMPLICIT = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5")
 SOLVERS = EXPLICIT + IMPLICIT + ("auto",)
 
 #: Termination codes, in the vocabulary of :class:`iadsim.Trajectory`.
@@ -47,13 +48,12 @@ class BackendOptions:
         steps in one output segment.
     stiff_radius_per_s
         Threshold of 'auto' [1/s].  Tsit5 is stable up to |lambda| dt ~ 3.3, so its steps
-        grow with the radius (~5600 per 20 s flight at 700-1000 1/s, 3.8 us per case-step
-        batched), while Kvaerno4 needs ~2000 at any radius but at ~6x the cost per step:
-        explicit wins below ~1000 1/s (measurements in docs/sweeps.md).
+        grow with the radius (~7 per second of flight per 1/s of radius), while Rodas4
+        needs ~1100 per 20 s flight at any radius for ~2.5x the cost per step: explicit
+        wins below ~200 1/s (measurements in docs/sweeps.md).
     implicit_pcoeff, implicit_icoeff
-        PID step-size coefficients for the implicit solver.  With the default I controller
-        Kvaerno5 rejected ~30 % of its steps on the stiff free flights (neutral C_mQ); the
-        PI controller and Kvaerno4 (5 stages against 7) reject ~2 %.
+        PID step-size coefficients for the implicit solvers (PI control: with the default
+        I controller Kvaerno5 rejected ~30 % of its steps on stiff free flights).
 
     Notes
     -----
@@ -63,7 +63,7 @@ class BackendOptions:
 
     solver: str = "auto"
     soft_solver: str = "tsit5"
-    stiff_solver: str = "kvaerno4"
+    stiff_solver: str = "rodas4"
     rtol: float = 1e-6
     atol_angle_rad: float = 1e-7
     atol_rate_rad_s: float = 1e-6
@@ -71,7 +71,7 @@ class BackendOptions:
     atol_position_m: float = 1e-2
     samples_per_s: float = 200.0
     max_steps: int = 200_000
-    stiff_radius_per_s: float = 1000.0
+    stiff_radius_per_s: float = 200.0
     implicit_pcoeff: float = 0.3
     implicit_icoeff: float = 0.4
 
