@@ -27,7 +27,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="iadsim", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="iadsim", description="Flight dynamics of an entry aeroshell with a "
+                     "flexibly attached inflatable aerodynamic decelerator (planar, 4 DOF).")
     parser.add_argument("--version", action="version", version=f"iadsim {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMAND_MODULES:
