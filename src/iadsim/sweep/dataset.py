@@ -160,10 +160,19 @@ def global_attributes(spec: SweepSpec, base_config: dict) -> dict:
 
 
 def _atomic_path(path: Path):
+    """A temporary file next to ``path`` (same file system, so ``os.replace`` is atomic),
+    with the permissions a plain ``open`` would give (mkstemp's are 0600)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(handle)
+    os.chmod(temp, 0o666 & ~_umask())
     return Path(temp)
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_netcdf(dataset, path: Path | str) -> Path:

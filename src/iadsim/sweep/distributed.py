@@ -170,13 +170,16 @@ class DaskRunner:
                                              dashboard_address=None)
             self._client = Client(self._cluster)
         self.workers = len(self._client.scheduler_info().get("workers", {})) or (workers or 1)
+        self._submitted: list = []
 
     @property
     def client(self):
         return self._client
 
     def submit(self, fn, *args):
-        return self._client.submit(fn, *args, pure=False)
+        future = self._client.submit(fn, *args, pure=False)
+        self._submitted.append(future)
+        return future
 
     def as_completed(self, handles):
         from distributed import as_completed
@@ -184,10 +187,9 @@ class DaskRunner:
         yield from as_completed(list(handles), with_results=True)
 
     def close(self, cancel: bool = False) -> None:
-        if cancel:
+        if cancel and self._submitted:
             try:
-                self._client.cancel(list(self._client.futures.values())
-                                    if hasattr(self._client, "futures") else [])
+                self._client.cancel(self._submitted)
             except Exception:  # noqa: BLE001 -- best effort while interrupting
                 pass
         if self._own_client:

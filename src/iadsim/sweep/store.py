@@ -43,6 +43,9 @@ class ChunkStore:
         handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp",
                                         dir=self.directory)
         try:
+            mask = os.umask(0)
+            os.umask(mask)
+            os.chmod(temp, 0o666 & ~mask)
             with os.fdopen(handle, "wb") as stream:
                 write(stream)
                 stream.flush()
