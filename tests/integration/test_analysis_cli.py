@@ -121,7 +121,7 @@ def test_regime_needs_a_termination(capsys, tmp_path):
 def test_validate_json_passes(capsys):
     code, out, _ = run_cli(capsys, "validate", "--format", "json")
     rows = json.loads(out)
-    assert code == 0 and len(rows) == 6 and all(row["pass"] for row in rows)
+    assert code == 0 and len(rows) == 8 and all(row["pass"] for row in rows)
     assert all(abs(row["relative_difference"]) < row["tolerance"] for row in rows)
 
 

@@ -22,7 +22,8 @@ def test_every_referenced_figure_is_a_valid_png(reproduced):
     markdown = (reproduced / "report.md").read_text()
     referenced = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", markdown)
     expected = {"fig06.png", "fig07.png", "fig08.png", "fig09.png", "fig10.png", "fig11.png",
-                "fig12a.png", "fig12b.png", "gravity.png", "validation.png"}
+                "fig12a.png", "fig12b.png", "gravity.png", "validation.png",
+                "validation_descent.png"}
     assert expected <= set(referenced)
     for name in referenced:
         data = (reproduced / name).read_bytes()

@@ -3,6 +3,7 @@ against the simulation, the linearised modes and a hand transfer of Table 1-2 va
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 
 from iadsim import presets
 from iadsim.analysis.modes import linear_modes
@@ -11,6 +12,7 @@ from iadsim.analysis.rigid_body import (
     ValidationSettings,
     constant_density_amplitude_ratio,
     constant_velocity_decay,
+    exponential_descent_alpha,
     locked_coefficients,
     slowly_varying_amplitude_ratio,
     validation_table,
@@ -31,11 +33,11 @@ def table(request):
 
 def test_every_closed_form_matches_the_simulation(table):
     cmq, rows = table
-    assert len(rows) == 6
+    assert len(rows) == 8
     for row in rows:
         assert row.passed, f"{cmq}: {row.quantity}: {row.relative_difference:+.2e}"
         assert row.tolerance == 0.01
-    # measured: every row within 1.2e-3 (most within 2e-4); a regression to the 1 %
+    # measured: every row within 1.3e-3 (most within 2e-4); a regression to the 1 %
     # tolerance would mean a missing term, not noise
     assert max(abs(row.relative_difference) for row in rows) < 3e-3
 
@@ -44,7 +46,7 @@ def test_table_names_its_tolerances(table):
     _, rows = table
     names = {row.tolerance_name for row in rows}
     assert names == {"DECAY_CONSTANT_RTOL", "AMPLITUDE_RATIO_RTOL", "ENVELOPE_RTOL",
-                     "STIFF_HINGE_RTOL"}
+                     "STIFF_HINGE_RTOL", "DESCENT_RTOL"}
     assert all(set(row.as_dict()) >= {"quantity", "closed_form", "simulated",
                                       "relative_difference", "tolerance", "pass"}
                for row in rows)
@@ -132,6 +134,66 @@ def test_slowly_varying_law_reduces_to_constant_velocity_decay():
                                            np.full(101, 1030.0))
     b, _ = constant_velocity_decay(coefficients, 2.78e-3, 1030.0)
     np.testing.assert_allclose(ratio, np.exp(b * time), rtol=1e-12)
+
+
+def _scalar_equation(coefficients, rho0, speed, k, alpha0, rate0, time, *, kept=0.0):
+    """alpha'' + f1 alpha' + (f2 + kept f1^2/4) alpha = 0, f_i = (a, b) rho0 e^{kt},
+    integrated."""
+    a, b = coefficients.f1(1.0, speed), coefficients.f2(1.0, speed)
+
+    def field(t, y):
+        rho = rho0 * np.exp(k * t)
+        return [y[1], -a * rho * y[1] - (b * rho + kept * (a * rho) ** 2 / 4.0) * y[0]]
+
+    solution = solve_ivp(field, (time[0], time[-1]), [alpha0, rate0], t_eval=time,
+                         method="DOP853", rtol=1e-12, atol=1e-14)
+    return solution.y[0]
+
+
+@pytest.mark.parametrize("cmq", ["neutral", "stable", "unstable"])
+def test_bessel_solution_solves_the_exponential_atmosphere_equation(cmq):
+    # Independent check of the J0/Y0 closed form: integrate the scalar equation it solves
+    # exactly -- the full one with f1^2/4 added back to f2 -- then the full equation, where
+    # dropping f1^2/4 costs a phase drift of about int f1^2 / (8 omega) dt.
+    coefficients = locked_coefficients(presets.paper_vehicle(cmq).locked(), 4.5,
+                                       virtual_thrust=True)
+    rho0, speed, k = 2.78e-3, 1030.0, 0.09
+    time = np.linspace(0.0, 10.0, 4001)
+    closed = exponential_descent_alpha(coefficients, time, 1.0, -0.2, rho0, speed, k)
+    solved = _scalar_equation(coefficients, rho0, speed, k, 1.0, -0.2, time, kept=1.0)
+    scale = np.max(np.abs(solved))
+    assert np.max(np.abs(closed - solved)) / scale < 1e-8
+    direct = _scalar_equation(coefficients, rho0, speed, k, 1.0, -0.2, time)
+    f1 = coefficients.f1(rho0 * np.exp(k * time), speed)
+    omega = np.sqrt(coefficients.f2(rho0 * np.exp(k * time), speed))
+    drift = np.trapezoid(f1**2 / (8.0 * omega), time)
+    assert np.max(np.abs(closed - direct)) / scale < 2.0 * drift + 1e-6
+    # and the density growth matters: the constant-density solution is far off by t = 10 s
+    b, omega = constant_velocity_decay(coefficients, rho0, speed)
+    frozen = _scalar_equation(coefficients, rho0, speed, 1e-12, 1.0, -0.2, time)
+    assert np.max(np.abs(frozen - direct)) / scale > 0.5
+    assert np.max(np.abs(frozen[:400] - np.exp(b * time[:400]) * (
+        np.cos(omega * time[:400]) + (-0.2 - b) / omega * np.sin(omega * time[:400])))) < 1e-6
+
+
+def test_bessel_solution_tends_to_constant_density_as_k_vanishes():
+    coefficients = locked_coefficients(presets.paper_vehicle("neutral").locked(), 4.5,
+                                       virtual_thrust=True)
+    rho0, speed = 2.78e-3, 1030.0
+    time = np.linspace(0.0, 3.0, 301)
+    b, omega = constant_velocity_decay(coefficients, rho0, speed)
+    expected = np.exp(b * time) * np.cos(omega * time) + np.exp(b * time) * (
+        -0.2 - b) / omega * np.sin(omega * time)
+    closed = exponential_descent_alpha(coefficients, time, 1.0, -0.2, rho0, speed, 1e-4)
+    # relative size of the k terms over 3 s: k t / 2 ~ 1.5e-4 in the frequency
+    np.testing.assert_allclose(closed, expected, atol=2e-2)
+    assert np.max(np.abs(closed - expected)) > 0.0
+
+
+def test_bessel_solution_refuses_a_climb():
+    coefficients = locked_coefficients(presets.paper_vehicle().locked(), 4.5)
+    with pytest.raises(InputError, match="density_growth_per_s"):
+        exponential_descent_alpha(coefficients, [0.0, 1.0], 1.0, 0.0, 2.78e-3, 1030.0, -0.1)
 
 
 def test_off_axis_cm_is_refused():

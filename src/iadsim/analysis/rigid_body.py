@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+from scipy import special
 
 from iadsim import checks, presets
 from iadsim.aero.derivatives import axial_at_zero, damping_at_zero, static_slopes
@@ -42,6 +43,13 @@ DECAY_CONSTANT_RTOL = 0.01  # constant V and rho: B = -f1/2
 AMPLITUDE_RATIO_RTOL = 0.01  # the issue's aim: within 1 % of the amplitude ratio
 ENVELOPE_RTOL = 0.01  # slowly-varying envelope along the free flight
 STIFF_HINGE_RTOL = 0.01  # kappa_hat = 1e4 flexible run vs the locked hinge
+DESCENT_RTOL = 0.01  # constant V through the exponential atmosphere: Bessel solution
+
+#: The exponential-atmosphere descent at constant velocity: flight-path angle [deg] and
+#: duration [s].  At Mach 4.5 from 20 km the density grows e^0.9-fold (x2.5) in 10 s,
+#: so the oscillation's frequency rises by 58 % and the law differs from law 1 clearly.
+DESCENT_FLIGHT_PATH_DEG = -60.0
+DESCENT_DURATION_S = 10.0
 
 #: Initial angle of attack of the validation runs [deg]: small, so the linear closed forms
 #: apply (C_A cos^3 alpha + C_N sin alpha changes the drag by O(alpha^2), 1e-3 at 1.5 deg).
@@ -191,6 +199,53 @@ def slowly_varying_amplitude_ratio(coefficients: RigidBodyCoefficients, time_s, 
     integral = np.concatenate(([0.0], np.cumsum(0.5 * (f1[1:] + f1[:-1]) * np.diff(time))))
     q = density * speed**2
     return (q[0] / q) ** 0.25 * np.exp(-0.5 * integral)
+
+
+def exponential_descent_alpha(coefficients: RigidBodyCoefficients, time_s, alpha0,
+                              alpha_rate0, density0_kg_m3: float, speed_m_s: float,
+                              density_growth_per_s: float) -> np.ndarray:
+    """alpha(t) at constant V on a straight path through rho = rho0 e^{k t} (Bessel J0/Y0).
+
+    Parameters
+    ----------
+    coefficients
+        The rigid body about its CM.
+    time_s
+        Times from the start [s].
+    alpha0, alpha_rate0
+        alpha and alpha' at t = 0 (any angle unit, per second for the rate).
+    density0_kg_m3, speed_m_s
+        rho0 and the constant V.
+    density_growth_per_s
+        k = -V sin(gamma) / H > 0 for a descent at flight-path angle gamma through an
+        atmosphere of scale height H.
+
+    Notes
+    -----
+    With f1 = a rho and f2 = b rho, alpha = beta exp(-1/2 int f1 dt) turns the equation into
+    beta'' + (f2 - f1'/2 - f1^2/4) beta = 0.  Dropping f1^2/4 (relative size (f1/2)^2/f2,
+    1e-5 here) leaves beta'' + Omega^2 e^{kt} beta = 0, Omega^2 = (b - k a/2) rho0, which
+    z = (2 Omega / k) e^{kt/2} turns into Bessel's equation of order 0:
+    beta = C1 J0(z) + C2 Y0(z) (Allen, NACA TN 4048, 1957; Tobak & Allen, NACA TN 4275).
+    C1, C2 follow from alpha0 and alpha_rate0.
+    """
+    k = checks.positive("density_growth_per_s", density_growth_per_s)
+    a = coefficients.f1(1.0, speed_m_s)
+    b = coefficients.f2(1.0, speed_m_s)
+    omega_squared = (b - 0.5 * k * a) * density0_kg_m3
+    if not omega_squared > 0.0:
+        raise InputError("coefficients", "give an oscillatory alpha equation (f2 > k f1 / 2) "
+                         "for the Bessel solution", omega_squared)
+    z0 = 2.0 * math.sqrt(omega_squared) / k
+    f1_0 = a * density0_kg_m3
+    system = np.array([[special.j0(z0), special.y0(z0)],
+                       [-0.5 * k * z0 * special.j1(z0), -0.5 * k * z0 * special.y1(z0)]])
+    c1, c2 = np.linalg.solve(system, [alpha0, alpha_rate0 + 0.5 * f1_0 * alpha0])
+    time = np.asarray(time_s, dtype=float)
+    growth = np.exp(k * time)
+    z = z0 * np.sqrt(growth)
+    decay = np.exp(-0.5 * f1_0 / k * (growth - 1.0))
+    return decay * (c1 * special.j0(z) + c2 * special.y0(z))
 
 
 # ----------------------------------------------------------------------------- validation
@@ -365,8 +420,80 @@ def free_flight_rows(settings: ValidationSettings) -> list[ValidationRow]:
     return rows
 
 
+def exponential_descent_case(settings: ValidationSettings
+                             ) -> tuple[Vehicle, Environment, Case]:
+    """Locked pair at constant velocity (the virtual thrust, no gravity) descending on a
+    straight path at ``DESCENT_FLIGHT_PATH_DEG`` through the Mars exponential atmosphere."""
+    environment = presets.environment("mars")
+    base = presets.case("constant-velocity")
+    initial = replace(base.initial, theta_deg=DESCENT_FLIGHT_PATH_DEG + settings.alpha_deg)
+    case = settings.linear_case(replace(base, name="constant-velocity-descent",
+                                        initial=initial, duration_s=DESCENT_DURATION_S))
+    vehicle = presets.with_hats(presets.paper_vehicle(settings.cmq), environment, case,
+                                1.0, 1.0)
+    return vehicle.locked(), environment, case
+
+
+@dataclass(frozen=True)
+class DescentComparison:
+    """The simulated and the closed-form alpha(t) of the exponential-atmosphere descent."""
+
+    trajectory: object
+    closed_alpha_deg: np.ndarray
+    density_growth_per_s: float
+
+
+def exponential_descent_comparison(settings: ValidationSettings) -> DescentComparison:
+    """Simulate the descent and evaluate the Bessel alpha(t) at the same times."""
+    vehicle, environment, case = exponential_descent_case(settings)
+    atmosphere = environment.atmosphere
+    h0 = case.initial.altitude_m
+    speed = case.initial.mach * float(atmosphere.speed_of_sound(h0))
+    density0 = float(atmosphere.density(h0))
+    coefficients = locked_coefficients(vehicle, case.initial.mach,
+                                       virtual_thrust=case.virtual_thrust)
+    growth = -speed * math.sin(math.radians(DESCENT_FLIGHT_PATH_DEG)) / \
+        atmosphere.scale_height_m
+    # alpha' = Q - gamma' with gamma' = L / (m V) at the start (no gravity)
+    alpha0 = case.initial.alpha_deg
+    alpha_rate0 = case.initial.q_deg_s - (
+        density0 * speed * coefficients.reference_area_m2 * coefficients.c_l_alpha
+        / (2.0 * coefficients.mass_kg)) * alpha0
+    trajectory = simulate(vehicle, environment, case, settings.solver)
+    closed = exponential_descent_alpha(coefficients, trajectory.time_s, alpha0, alpha_rate0,
+                                       density0, speed, growth)
+    return DescentComparison(trajectory, closed, growth)
+
+
+def exponential_descent_rows(settings: ValidationSettings) -> list[ValidationRow]:
+    """Constant V through rho = rho0 e^{kt}: the Bessel alpha(t) against the simulation --
+    the amplitude ratio and the frequency of the last swing, both measured alike on the
+    simulated and on the closed-form series."""
+    run = exponential_descent_comparison(settings)
+    time_s = run.trajectory.time_s
+    sim_ratio, sim_frequency = _last_swing(time_s, run.trajectory["alpha_deg"])
+    closed_ratio, closed_frequency = _last_swing(time_s, run.closed_alpha_deg)
+    duration = float(time_s[-1])
+    label = (f"constant V down {-DESCENT_FLIGHT_PATH_DEG:g} deg through rho0 e^(kt), "
+             f"k = {run.density_growth_per_s:.3g}/s, Bessel J0/Y0")
+    return [
+        _row(f"{label}: amplitude ratio over {duration:.2f} s", closed_ratio, sim_ratio,
+             DESCENT_RTOL, "DESCENT_RTOL"),
+        _row(f"{label}: last swing's frequency [rad/s] (density x"
+             f"{math.exp(run.density_growth_per_s * duration):.2f})", closed_frequency,
+             sim_frequency, DESCENT_RTOL, "DESCENT_RTOL"),
+    ]
+
+
+def _last_swing(time_s, alpha) -> tuple[float, float]:
+    """(last / first half swing, pi / duration of the last half swing) of a series."""
+    t_start, t_end, swing = half_swings(time_s, alpha)
+    return float(swing[-1] / swing[0]), float(math.pi / (t_end[-1] - t_start[-1]))
+
+
 def validation_table(settings: ValidationSettings | None = None) -> list[ValidationRow]:
-    """Every rigid-body comparison: constant V and rho, constant rho, Mars free flight.
+    """Every rigid-body comparison: constant V and rho, constant rho, constant V through the
+    exponential atmosphere, Mars free flight.
 
     Returns
     -------
@@ -376,4 +503,4 @@ def validation_table(settings: ValidationSettings | None = None) -> list[Validat
     """
     settings = settings or ValidationSettings()
     return (constant_velocity_rows(settings) + constant_density_rows(settings)
-            + free_flight_rows(settings))
+            + exponential_descent_rows(settings) + free_flight_rows(settings))

@@ -73,6 +73,11 @@ def validation_section(root: Path) -> tuple[Section, list]:
     path = figures.validation(trajectory, start * ratio,
                               "Rigid-body validation: locked hinge, Mars free flight",
                               root / "validation.png")
+    descent = rigid_body.exponential_descent_comparison(settings)
+    descent_path = figures.validation_curve(
+        descent.trajectory.time_s, descent.trajectory["alpha_deg"], descent.closed_alpha_deg,
+        "Rigid-body validation: constant V, exponential atmosphere",
+        root / "validation_descent.png")
     section = Section(
         "Validation (Sec. III.A): rigid-body closed forms",
         ["The locked-hinge vehicle (one rigid body, coefficients transferred from C to the "
@@ -81,7 +86,11 @@ def validation_section(root: Path) -> tuple[Section, list]:
         [(["quantity", "closed form", "simulated", "difference", "tolerance", "result"], rows)],
         [(path.relative_to(root).as_posix(), "Simulated alpha(t) of the locked hinge in the "
           "paper's Mars free flight with the slowly-varying closed-form envelope "
-          "(q0/q)^(1/4) exp(-1/2 int f1 dt), anchored at the first peak.")])
+          "(q0/q)^(1/4) exp(-1/2 int f1 dt), anchored at the first peak."),
+         (descent_path.relative_to(root).as_posix(), "Simulated alpha(t) of the locked hinge "
+          "at constant velocity on a straight path 60 deg down through the exponential "
+          "atmosphere, with Allen's Bessel J0/Y0 solution from the same initial alpha and "
+          "alpha'; below, their difference.")])
     return section, table
 
 

@@ -60,6 +60,22 @@ def validation(trajectory, envelope, title: str, path: Path) -> Path:
         return _save(fig, path)
 
 
+def validation_curve(time_s, simulated_deg, closed_deg, title: str, path: Path) -> Path:
+    """Rigid-body validation: simulated alpha(t) against a closed-form alpha(t)."""
+    with plt.rc_context(STYLE):
+        fig, (ax, lower) = plt.subplots(2, 1, figsize=(6.5, 4.8), sharex=True,
+                                        gridspec_kw={"height_ratios": (3, 1)})
+        ax.plot(time_s, simulated_deg, lw=1.6, label="simulated $\\alpha$ (locked hinge)")
+        ax.plot(time_s, closed_deg, "k--", lw=1.0, label="closed form (Bessel $J_0$, $Y_0$)")
+        ax.set_ylabel("angle of attack [deg]")
+        ax.set_title(title)
+        ax.legend(fontsize="small")
+        lower.plot(time_s, np.asarray(simulated_deg) - np.asarray(closed_deg), lw=0.9)
+        lower.set_xlabel("time [s]")
+        lower.set_ylabel("difference [deg]")
+        return _save(fig, path)
+
+
 def decay_maps(kappa_hat, eta_hat, fitted, accepted, linearised, path: Path) -> Path:
     """Fig 6: fitted B (accepted fits only) beside the linearised decay rate."""
     with plt.rc_context(STYLE):
