@@ -7,16 +7,14 @@ Three failures are forced, one mechanism each:
   step limit of 80 per output segment, which the soft cases (<= 75 steps in all) never reach;
 - **NaN in the dynamics**: an initial pitch rate of 1e200 deg/s, whose square overflows in
   the equations of motion (inf - inf = NaN at t = 0);
-- **step size collapse**: the step-size controller given a minimum step of 1e-4 s (diffrax's
-  ``dtmin``, not a BackendOptions setting, so patched in as the SciPy fault test patches
-  ``solve_ivp``), which an interface stiff enough to need ~3e-5 s steps goes below.
+- **step size collapse**: a minimum step of 1e-4 s (``BackendOptions.min_step_s``), which an
+  interface stiff enough to need ~3e-5 s steps goes below.
 
 Every sweep here uses one chunk per case (``chunk_size = 1``), so a case is integrated in a
 batch of its own and its numbers cannot depend on its neighbours; the last test puts faulted
 and sound cases in one batch.
 """
 
-import functools
 import re
 
 import numpy as np
@@ -36,13 +34,13 @@ STIFF_FOR_DTMIN = 1e7
 DTMIN_S = 1e-4  # = jax_backend.FIRST_STEP_S: dt0 = max(dt0, dtmin) leaves the first step alone
 
 
-def spec_of(kappa_hats, rates_deg_s=None, chunk_size=1):
+def spec_of(kappa_hats, rates_deg_s=None, chunk_size=1, options=OPTIONS):
     axes = (Axis("kappa_hat", tuple(kappa_hats)),)
     if rates_deg_s is not None:
         axes += (Axis("initial.q_deg_s", tuple(rates_deg_s)),)
     return SweepSpec(case="constant-velocity", axes=axes,
                      base={"eta_hat": 0.5, "cmq": "stable", "case.duration_s": 1.0},
-                     solver=OPTIONS, chunk_size=chunk_size)
+                     solver=options, chunk_size=chunk_size)
 
 
 def compare_cases(reference, faulted, exact=True):
@@ -113,24 +111,27 @@ def test_nan_in_the_dynamics_is_recorded_as_non_finite(reference):
     compare_cases(reference, sound)
 
 
-def test_step_size_collapse_is_recorded(reference, monkeypatch):
-    import diffrax
-
-    from iadsim.backends import jax_backend
-
-    monkeypatch.setattr(diffrax, "PIDController",
-                        functools.partial(diffrax.PIDController, dtmin=DTMIN_S,
-                                          force_dtmin=False))
-    jax_backend._compiled.cache_clear()  # compile with the patched controller ...
-    try:
-        spec = spec_of(SOUND_KAPPA_HATS + (STIFF_FOR_DTMIN,))
-        dataset, summary = run_sweep(spec, workers=1)
-    finally:
-        jax_backend._compiled.cache_clear()  # ... and never hand it to a later test
+def test_step_size_collapse_is_recorded(reference):
+    options = BackendOptions(solver="tsit5", max_steps=MAX_STEPS, min_step_s=DTMIN_S)
+    spec = spec_of(SOUND_KAPPA_HATS + (STIFF_FOR_DTMIN,), options=options)
+    dataset, summary = run_sweep(spec, workers=1)
     assert summary.complete and summary.failures == 1
     assert_failed(dataset.sel(kappa_hat=STIFF_FOR_DTMIN), r"minimum step size")
     # Another compiled program (the controller changed): same steps, last-bit differences.
     compare_cases(reference, dataset.sel(kappa_hat=list(SOUND_KAPPA_HATS)), exact=False)
+
+
+def test_nan_case_gives_up_at_the_minimum_step_not_the_step_limit():
+    # With the default step limit (200 000 per segment) a NaN case used to reject steps
+    # until the limit while its batch waited; the minimum step ends it after a few.
+    options = BackendOptions(solver="tsit5")
+    spec = spec_of((1.0,), rates_deg_s=(0.0, NAN_RATE_DEG_S), chunk_size=2, options=options)
+    dataset, summary = run_sweep(spec, workers=1)
+    case = dataset.sel(kappa_hat=1.0, initial__q_deg_s=NAN_RATE_DEG_S)
+    assert_failed(case, r"non-?finite|nan")
+    # dt0 = 1e-4 s shrinks by the controller's factor 0.2 per rejection below 1e-10 s
+    assert int(case["num_steps"]) <= 20
+    assert summary.failures == 1
 
 
 def test_faulted_cases_do_not_disturb_their_batch(reference):

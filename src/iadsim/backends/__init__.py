@@ -46,6 +46,12 @@ class BackendOptions:
     max_steps
         A case gives up (status 'failed', termination 'solver-failure') after this many
         steps in one output segment.
+    min_step_s
+        A case gives up the same way when its step size falls below this [s].  A NaN in
+        the state makes every step's error estimate infinite, so the step shrinks fivefold
+        per rejection: this ends such a case after ~15 rejected steps instead of
+        ``max_steps`` (during which its whole batch waits).  1e-10 s is 1e5 times below
+        the steps of kappa_hat = 1e8 with Tsit5.
     stiff_radius_per_s
         Threshold of 'auto' [1/s].  Tsit5 is stable up to |lambda| dt ~ 3.3, so its steps
         grow with the radius (~7 per second of flight per 1/s of radius), while Rodas4
@@ -71,6 +77,7 @@ class BackendOptions:
     atol_position_m: float = 1e-2
     samples_per_s: float = 200.0
     max_steps: int = 200_000
+    min_step_s: float = 1e-10
     stiff_radius_per_s: float = 200.0
     implicit_pcoeff: float = 0.3
     implicit_icoeff: float = 0.4
@@ -87,6 +94,7 @@ class BackendOptions:
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or \
                 self.max_steps < 10:
             raise InputError("max_steps", "be an integer >= 10", self.max_steps)
+        checks.in_range("min_step_s", self.min_step_s, 1e-300, 1.0)
         checks.in_range("implicit_pcoeff", self.implicit_pcoeff, 0.0, 1.0)
         checks.in_range("implicit_icoeff", self.implicit_icoeff, 0.0, 1.0)
 

@@ -522,15 +522,14 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
     event = _event(structure)
     stop_codes = jnp.asarray(_stop_codes(structure) or [0])
     solver = _solver(solver_name, options)
-    if solver_name in IMPLICIT:
-        controller = diffrax.PIDController(rtol=options.rtol, atol=atol,
-                                           pcoeff=options.implicit_pcoeff,
-                                           icoeff=options.implicit_icoeff)
-    else:
-        controller = diffrax.PIDController(rtol=options.rtol, atol=atol)
+    gains = ({"pcoeff": options.implicit_pcoeff, "icoeff": options.implicit_icoeff}
+             if solver_name in IMPLICIT else {})
+    controller = diffrax.PIDController(rtol=options.rtol, atol=atol, dtmin=options.min_step_s,
+                                       force_dtmin=False, **gains)
     successful = diffrax.RESULTS.successful._value
     event_occurred = diffrax.RESULTS.event_occurred._value
     max_steps_reached = diffrax.RESULTS.max_steps_reached._value
+    dt_min_reached = diffrax.RESULTS.dt_min_reached._value
     nonfinite = diffrax.RESULTS.nonfinite._value
     failure = TERMINATIONS.index("solver-failure")
 
@@ -549,10 +548,13 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
             reason = stop_codes[jnp.argmax(_stop_margins(sol.ys[1][0], args, structure))]
             which = jnp.where(jnp.asarray(sol.event_mask), reason, 0)
         # A NaN or inf in the vector field makes diffrax reject every step (its error
-        # estimate is then inf) until max_steps: report it as what it is.
+        # estimate is then inf) until the minimum step or max_steps: report it as what
+        # it is.
         slope = _vector_field(sol.ts[1][0], sol.ys[1][0], args)
-        result = jnp.where((sol.result._value == max_steps_reached)
-                           & ~jnp.all(jnp.isfinite(slope)), nonfinite, sol.result._value)
+        gave_up = (sol.result._value == max_steps_reached) | \
+            (sol.result._value == dt_min_reached)
+        result = jnp.where(gave_up & ~jnp.all(jnp.isfinite(slope)), nonfinite,
+                           sol.result._value)
         return (sol.ys[0], sol.ts[1][0], sol.ys[1][0], which, result,
                 sol.stats["num_steps"], sol.stats["num_accepted_steps"],
                 sol.stats["num_rejected_steps"])
