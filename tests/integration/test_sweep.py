@@ -67,10 +67,14 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, reference):
     store = ChunkStore(tmp_path / "resumed.nc.chunks", spec.content_hash())
     assert store.completed() == {0, 1}
     # A killed writer leaves at most a temporary file; another spec's chunks are not ours.
-    (store.directory / ".chunk-leftover.npz.tmp").write_bytes(b"garbage")
+    ours = store.directory / f".{store.path(2).name}.x1y2.tmp"
+    ours.write_bytes(b"garbage")
+    theirs = store.directory / f".chunk-{'0' * 16}-00001.npz.x1y2.tmp"
+    theirs.write_bytes(b"garbage")
     ChunkStore(store.directory, "0" * 16).write(3, {"case_index": np.array([0])})
     dataset, summary = run_sweep(spec, path, workers=1)
     assert summary.resumed_cases == 4 and summary.computed_cases == 5 and summary.complete
+    assert not ours.exists() and theirs.exists()  # our leftover swept, another spec's kept
     xr.testing.assert_identical(dataset, uninterrupted)
     for name in dataset.data_vars:  # bit for bit, NaNs included
         np.testing.assert_array_equal(dataset[name].values, uninterrupted[name].values)

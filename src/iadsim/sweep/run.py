@@ -352,6 +352,8 @@ def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
     if store_directory is None and output is not None:
         store_directory = default_directory(output)
     store = ChunkStore(store_directory, spec.content_hash()) if store_directory else None
+    if store:
+        store.discard_partial()
     chunks, radius = _resolve_plan(spec, store)
     results: dict[int, dict] = {}
     done = store.completed() if store else set()

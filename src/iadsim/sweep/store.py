@@ -98,8 +98,23 @@ class ChunkStore:
         with np.load(self.path(index), allow_pickle=False) as data:
             return {name: data[name] for name in data.files}
 
+    def discard_partial(self) -> int:
+        """Delete this spec's half-written temporary files (a killed run's); their count.
+
+        Only the process driving the sweep writes to its store, so at its start any
+        temporary file of the same spec is a leftover.
+        """
+        if not self.directory.exists():
+            return 0
+        partial = [*self.directory.glob(f".chunk-{self.spec_hash}-*.tmp"),
+                   *self.directory.glob(f".{self.manifest_path.name}.*.tmp")]
+        for path in partial:
+            path.unlink(missing_ok=True)
+        return len(partial)
+
     def remove(self) -> None:
         """Delete this spec's manifest and chunks (and the directory if it is empty)."""
+        self.discard_partial()
         for index in self.completed():
             self.path(index).unlink(missing_ok=True)
         self.manifest_path.unlink(missing_ok=True)
