@@ -1,5 +1,6 @@
 """The vehicle: two rigid bodies joined at the attachment point C by a torsion spring-damper."""
 
+import math
 from dataclasses import dataclass, field, replace
 
 from iadsim import checks
@@ -22,7 +23,10 @@ class Body:
     reference_area_m2, reference_length_m
         S and d of the aerodynamic coefficients.
     aero
-        Aerodynamic model (see :mod:`iadsim.aero`).
+        Aerodynamic model (see :mod:`iadsim.aero`).  A model that records the reference
+        area and length its coefficients are normalised with (a Newtonian or tabulated
+        one) must record this body's, to 1e-6: otherwise every force and moment would be
+        scaled by their ratio.
     """
 
     mass_kg: float
@@ -42,6 +46,13 @@ class Body:
         checks.positive("reference_length_m", self.reference_length_m)
         if not (hasattr(self.aero, "coefficients") and hasattr(self.aero, "pitch_damping")):
             raise InputError("aero", "be an aerodynamic model", type(self.aero).__name__)
+        for name in ("reference_area_m2", "reference_length_m"):
+            recorded = getattr(self.aero, name, None)
+            if recorded is not None and not math.isclose(recorded, getattr(self, name),
+                                                         rel_tol=1e-6):
+                raise InputError(f"aero.{name}", f"equal the body's {name} "
+                                 f"{getattr(self, name):g} (the coefficients are "
+                                 "normalised with it)", recorded)
 
     @property
     def inertia_about_c_kg_m2(self) -> float:

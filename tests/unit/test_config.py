@@ -84,6 +84,12 @@ def test_preset_tables_round_trip_through_the_loader():
     ("[solver]\nrtol = 0.5\n", "solver.rtol", "lie in"),
     ("[vehicle]\ncmq = 'wobbly'\n", "vehicle.cmq", "one of"),
     ("[bogus]\nx = 1\n", "config.bogus", "known key"),
+    # a Newtonian table normalised with another area than the body's: forces x 15.9/pi
+    ("[vehicle]\npreset='paper'\n[vehicle.aeroshell.aero]\nmodel = 'newtonian'\n"
+     "mach = 5.0\ngamma = 1.33\ngeometry = {shape = 'sphere-cone', half_angle_deg = 60.0, "
+     "nose_radius_m = 0.5, base_radius_m = 1.0, shoulder_radius_m = 0.1, "
+     "reference_station_m = 0.0}\n",
+     "vehicle.aeroshell.aero.reference_area_m2", "equal the body's reference_area_m2 15.9"),
 ])
 def test_bad_values_name_field_and_rule(tmp_path, text, field, rule):
     with pytest.raises(InputError) as error:
