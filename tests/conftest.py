@@ -1,6 +1,7 @@
 import os
 
 import matplotlib
+import numpy as np
 import pytest
 
 matplotlib.use("Agg")
@@ -18,3 +19,28 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "slow" in item.keywords:
             item.add_marker(skip)
+
+
+def _assert_datasets_identical(expected, actual):
+    """Same variables, dimensions and attributes; every value equal bit for bit (NaN where
+    NaN)."""
+    assert expected.attrs == actual.attrs
+    assert set(expected.variables) == set(actual.variables)
+    for name in expected.variables:
+        want, got = expected[name], actual[name]
+        assert want.dims == got.dims, name
+        assert want.attrs == got.attrs, name
+        want, got = want.values, got.values
+        assert want.dtype == got.dtype and want.shape == got.shape, name
+        if want.dtype.kind == "f":
+            nan = np.isnan(want)
+            assert np.array_equal(nan, np.isnan(got)), name
+            assert want[~nan].tobytes() == got[~nan].tobytes(), name
+        else:
+            np.testing.assert_array_equal(got, want, err_msg=name)
+
+
+@pytest.fixture
+def assert_datasets_identical():
+    """``assert_datasets_identical(expected, actual)``: xarray datasets equal bit for bit."""
+    return _assert_datasets_identical

@@ -28,20 +28,6 @@ def sweep_spec():
                      solver=BackendOptions(solver="tsit5"), chunk_size=1)
 
 
-def assert_identical(expected, actual):
-    assert expected.attrs == actual.attrs
-    assert set(expected.variables) == set(actual.variables)
-    for name in expected.variables:
-        want, got = expected[name].values, actual[name].values
-        assert want.dtype == got.dtype and want.shape == got.shape, name
-        if want.dtype.kind == "f":
-            nan = np.isnan(want)
-            assert np.array_equal(nan, np.isnan(got)), name
-            assert want[~nan].tobytes() == got[~nan].tobytes(), name
-        else:
-            np.testing.assert_array_equal(got, want, err_msg=name)
-
-
 @pytest.fixture(scope="module")
 def client():
     from distributed import Client, LocalCluster
@@ -56,7 +42,7 @@ def client():
     cluster.close()
 
 
-def test_killed_worker_loses_no_case(client, tmp_path):
+def test_killed_worker_loses_no_case(client, tmp_path, assert_datasets_identical):
     spec = sweep_spec()
     pids = client.run(os.getpid)  # worker address -> process id
     assert len(pids) == 2
@@ -88,4 +74,4 @@ def test_killed_worker_loses_no_case(client, tmp_path):
     assert np.all(np.isfinite(dataset["final_alpha_deg"].values))
 
     reference, _ = run_sweep(spec, workers=1)
-    assert_identical(reference, dataset)
+    assert_datasets_identical(reference, dataset)

@@ -69,25 +69,6 @@ def fingerprint(paths):
     return out
 
 
-def assert_datasets_identical(expected, actual):
-    """Same variables, coordinates and attributes; every value equal bit for bit (NaN where
-    NaN)."""
-    assert expected.attrs == actual.attrs
-    assert set(expected.variables) == set(actual.variables)
-    for name in expected.variables:
-        want, got = expected[name], actual[name]
-        assert want.dims == got.dims, name
-        assert want.attrs == got.attrs, name
-        want, got = want.values, got.values
-        assert want.dtype == got.dtype, name
-        if want.dtype.kind == "f":
-            nan = np.isnan(want)
-            assert np.array_equal(nan, np.isnan(got)), name
-            assert want[~nan].tobytes() == got[~nan].tobytes(), name
-        else:
-            np.testing.assert_array_equal(got, want, err_msg=name)
-
-
 def kill_part_way(command, output):
     process = subprocess.Popen(command, env=environment(), stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, start_new_session=True)
@@ -118,7 +99,7 @@ def resumed_counts(stdout):
     return int(cases), int(computed), int(resumed or 0), int(failed)
 
 
-def test_killed_sweep_resumes_to_the_uninterrupted_dataset(tmp_path):
+def test_killed_sweep_resumes_to_the_uninterrupted_dataset(tmp_path, assert_datasets_identical):
     spec_path = tmp_path / "spec.toml"
     spec_path.write_text(SPEC_TOML)
     spec = load(spec_path)

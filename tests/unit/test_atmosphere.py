@@ -26,7 +26,8 @@ def test_constant_velocity_density_is_the_exponential_model_near_20_km():
 
 def test_speed_of_sound_from_glenn_temperature_by_hand():
     # Hand evaluation: T(20 km) = -23.4 - 0.00222*20000 = -67.8 C = 205.35 K;
-    # a = sqrt(1.33 * 192.1 * 205.35) = sqrt(52465.5) = 229.0535 m/s.  Below 7 km: T(2 km) = -32.996 C.
+    # a = sqrt(1.33 * 192.1 * 205.35) = sqrt(52465.5) = 229.0535 m/s.
+    # Below 7 km: T(2 km) = -32.996 C.
     mars = atmosphere.mars_exponential()
     assert mars.speed_of_sound(20e3) == pytest.approx(229.0535, abs=2e-4)
     assert mars.temperature.temperature_k(2e3) == pytest.approx(240.154, abs=1e-9)

@@ -8,7 +8,8 @@ from iadsim.vehicle import Interface
 
 
 def test_kappa_hat_denominator_by_hand():
-    # -C_m,alpha,comb (S+S') d' = 0.2007*15.9*4.5 + 0.3881*65.5*10.18 = 14.3601 + 258.7812 = 273.1413 m^3/rad.
+    # -C_m,alpha,comb (S+S') d' = 0.2007*15.9*4.5 + 0.3881*65.5*10.18
+    #                          = 14.3601 + 258.7812 = 273.1413 m^3/rad.
     vehicle = presets.paper_vehicle()
     assert -nondim.combined_moment_slope_area_length(vehicle, 5.0) == pytest.approx(
         0.2007 * 15.9 * 4.5 + 0.3881 * 65.5 * 10.18, rel=1e-9)

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from iadsim import SolverOptions, presets, simulate
-from iadsim.trajectory import derived_quantities
 from iadsim.simulate import equations_for
+from iadsim.trajectory import derived_quantities
 
 
 def run(case, kappa_hat, eta_hat, cmq="neutral", **kwargs):
