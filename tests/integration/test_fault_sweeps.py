@@ -122,8 +122,8 @@ def test_step_size_collapse_is_recorded(reference):
 
 
 def test_nan_case_gives_up_at_the_minimum_step_not_the_step_limit():
-    # With the default step limit (200 000 per segment) a NaN case used to reject steps
-    # until the limit while its batch waited; the minimum step ends it after a few.
+    # Without a minimum step a NaN case rejected 424 steps, until the step underflowed,
+    # while its batch waited; the minimum step ends it after 9.
     options = BackendOptions(solver="tsit5")
     spec = spec_of((1.0,), rates_deg_s=(0.0, NAN_RATE_DEG_S), chunk_size=2, options=options)
     dataset, summary = run_sweep(spec, workers=1)

@@ -47,11 +47,11 @@ class BackendOptions:
         A case gives up (status 'failed', termination 'solver-failure') after this many
         steps in one output segment.
     min_step_s
-        A case gives up the same way when its step size falls below this [s].  A NaN in
-        the state makes every step's error estimate infinite, so the step shrinks fivefold
-        per rejection: this ends such a case after ~15 rejected steps instead of
-        ``max_steps`` (during which its whole batch waits).  1e-10 s is 1e5 times below
-        the steps of kappa_hat = 1e8 with Tsit5.
+        A case gives up the same way when its step size falls below this [s]: a step-size
+        collapse.  A NaN in the state makes every step's error estimate infinite, so the
+        step shrinks fivefold per rejection; this ends such a case after 9 rejected steps
+        (measured) instead of ~420, when the step underflows.  1e-10 s is 1e5 times
+        below the steps of kappa_hat = 1e8 with Tsit5.
     stiff_radius_per_s
         Threshold of 'auto' [1/s].  Tsit5 is stable up to |lambda| dt ~ 3.3, so its steps
         grow with the radius (~7 per second of flight per 1/s of radius), while Rodas4

@@ -548,8 +548,8 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
             reason = stop_codes[jnp.argmax(_stop_margins(sol.ys[1][0], args, structure))]
             which = jnp.where(jnp.asarray(sol.event_mask), reason, 0)
         # A NaN or inf in the vector field makes diffrax reject every step (its error
-        # estimate is then inf) until the minimum step or max_steps: report it as what
-        # it is.
+        # estimate is then inf) until the minimum step (or max_steps): report it as
+        # what it is.
         slope = _vector_field(sol.ts[1][0], sol.ys[1][0], args)
         gave_up = (sol.result._value == max_steps_reached) | \
             (sol.result._value == dt_min_reached)
