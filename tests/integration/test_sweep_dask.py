@@ -35,3 +35,17 @@ def test_local_cluster_option_starts_and_stops_its_own_cluster(tmp_path):
     dataset, summary = run_sweep(spec(), tmp_path / "own.nc", cluster_workers=2)
     assert summary.runner == "dask" and summary.complete and summary.failures == 0
     assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2}
+
+
+@pytest.mark.parametrize("address, cause", [("no port here", "ValueError"),
+                                            ("tcp://127.0.0.1:1", "OSError")])
+def test_unreachable_scheduler_is_an_input_error(address, cause):
+    import dask
+
+    from iadsim.errors import InputError
+
+    with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), \
+            pytest.raises(InputError) as caught:
+        run_sweep(spec(), scheduler=address)
+    assert caught.value.field == "scheduler" and cause in str(caught.value)
+    assert address in str(caught.value)

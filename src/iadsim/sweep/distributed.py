@@ -156,7 +156,7 @@ class DaskRunner:
         if client is not None:
             self._client = client
         elif address is not None:
-            self._client = Client(address)
+            self._client = _connect(Client, address)
         else:
             import dask
 
@@ -196,6 +196,18 @@ class DaskRunner:
             self._client.close()
             if self._cluster is not None:
                 self._cluster.close()
+
+
+def _connect(client_class, address: str):
+    """A client of the scheduler at ``address``; an unreachable or malformed address is an
+    input error naming it (dask gives up after its connect timeout, 30 s by default)."""
+    from iadsim.errors import InputError
+
+    try:
+        return client_class(address)
+    except (OSError, ValueError, TypeError) as error:  # TimeoutError is an OSError
+        raise InputError("scheduler", "be the address of a running dask scheduler "
+                         f"({type(error).__name__}: {error})", address) from None
 
 
 def make_runner(workers: int | None = None, scheduler: str | None = None,
