@@ -49,3 +49,5 @@ def test_unreachable_scheduler_is_an_input_error(address, cause):
         run_sweep(spec(), scheduler=address)
     assert caught.value.field == "scheduler" and cause in str(caught.value)
     assert address in str(caught.value)
+    # and dask is left as it was: no distributed scheduler without a client
+    assert dask.config.get("scheduler", None) is None

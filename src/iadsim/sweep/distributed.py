@@ -203,8 +203,10 @@ def _connect(client_class, address: str):
     input error naming it (dask gives up after its connect timeout, 30 s by default)."""
     from iadsim.errors import InputError
 
+    # Not the default client: one that fails to connect would leave dask configured for a
+    # distributed scheduler with no client (``scheduler = "dask.distributed"``).
     try:
-        return client_class(address)
+        return client_class(address, set_as_default=False)
     except (OSError, ValueError, TypeError) as error:  # TimeoutError is an OSError
         raise InputError("scheduler", "be the address of a running dask scheduler "
                          f"({type(error).__name__}: {error})", address) from None
