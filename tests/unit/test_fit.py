@@ -73,6 +73,22 @@ def test_aperiodic_component_is_not_the_long_period_mode():
     assert result.b_long_per_s == pytest.approx(-0.4, abs=1e-10)
 
 
+@pytest.mark.parametrize("b_fast, counted", [(-43.0, False), (-0.5, True)])
+def test_slow_pole_that_dies_within_half_a_cycle_is_not_the_long_period_mode(b_fast,
+                                                                             counted):
+    # Fig 6 at kappa_hat 1.25, eta_hat 1.52 fitted a pole at 0.87 rad/s with B = -43 1/s
+    # beside the pitch mode (9.5 rad/s, -0.855 1/s): 0.87 x 5 s > pi, but the pole falls
+    # 100-fold in 0.11 s, a tenth of a half cycle.  Decaying slowly, it is an oscillation.
+    pitch = (1.0, -0.855, 9.5, 0.3)
+    alpha = signal(TIME, [pitch, (0.8, b_fast, 0.87, 1.0)])
+    result = fit_decay(TIME, alpha)
+    assert result.n_modes == 2 and result.accepted
+    assert result.omega1_rad_s == pytest.approx(0.87, rel=1e-6)
+    assert result.b1_per_s == pytest.approx(b_fast, rel=1e-6)
+    expected = b_fast if counted else pitch[1]
+    assert result.b_long_per_s == pytest.approx(expected, rel=1e-6)
+
+
 def test_one_mode_fallback():
     truth = [(5.0, 0.03, 11.2, 0.0)]
     result = fit_decay(TIME, signal(TIME, truth))

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from iadsim import nondim, presets, simulate
-from iadsim.analysis.fit import fit_decay
+from iadsim.analysis.fit import fit_decay, is_oscillatory
 from iadsim.analysis.modes import (
     B_ABSOLUTE_TOLERANCE_PER_S,
     B_RELATIVE_TOLERANCE,
@@ -24,11 +24,14 @@ from iadsim.analysis.rigid_body import half_swings
 from iadsim.errors import InputError
 from iadsim.simulate import equations_for
 
-#: (kappa_hat, eta_hat) across Fig 6: stiff (unstable), moderate, undamped, soft, mid.
-POINTS = [(1000.0, 2.0), (30.0, 1.0), (3.0, 2.0), (3.0, 0.05), (0.1, 0.5), (0.001, 2.0)]
+#: (kappa_hat, eta_hat) across Fig 6: stiff (unstable), moderate, undamped, soft, mid, and
+#: the 32 x 32 map's cell (16, 23) (kappa_hat 1.25, eta_hat 1.52), whose fit has a slow pole
+#: that dies in 0.1 s beside the pitch mode.
+POINTS = [(1000.0, 2.0), (30.0, 1.0), (3.0, 2.0), (3.0, 0.05), (0.1, 0.5), (0.001, 2.0),
+          (10.0 ** (-3.0 + 6.0 * 16 / 31), 0.05 * 100.0 ** (23 / 31))]
 
 
-@pytest.fixture(scope="module", params=POINTS, ids=lambda p: f"k{p[0]:g}-e{p[1]:g}")
+@pytest.fixture(scope="module", params=POINTS, ids=lambda p: f"k{p[0]:.3g}-e{p[1]:.3g}")
 def constant_velocity(request):
     kappa_hat, eta_hat = request.param
     scenario = presets.paper_scenario("constant-velocity", kappa_hat, eta_hat)
@@ -65,10 +68,12 @@ def test_fit_second_mode_is_an_eigenvalue_when_present(constant_velocity):
     # the short-period component the paper's eq 28 allows for: the hinge mode.  (An
     # aperiodic second component is a blend of the two overdamped hinge roots, which a
     # single real exponential cannot separate, so only oscillatory ones are compared.)
-    _, _, fit, modes = constant_velocity
+    _, trajectory, fit, modes = constant_velocity
     other = (fit.b2_per_s, fit.omega2_rad_s) if fit.b1_per_s == fit.b_long_per_s \
         else (fit.b1_per_s, fit.omega1_rad_s)
-    if fit.n_modes < 2 or not other[1] > 0.0:
+    if fit.n_modes < 2 or not is_oscillatory(*other, trajectory.final_time_s):
+        # a real exponential, or a transient gone in a fraction of its period (at
+        # kappa_hat 1.25: -43 + 0.85i 1/s fitted for the -40 + 10.6i hinge root)
         pytest.skip("no oscillatory second mode in the fit")
     nearest = min(modes, key=lambda m: abs(complex(m.decay_per_s - other[0],
                                                    m.omega_rad_s - other[1])))

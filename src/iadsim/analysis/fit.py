@@ -49,10 +49,15 @@ SECOND_MODE_TRIES = 3
 #: A second mode whose share of the signal energy is below this is "absent": one-mode fit.
 ABSENT_MODE_ENERGY = 1e-6
 
-#: A mode completing less than half a cycle over the record is not an oscillation: it cannot
-#: be "the longer-period motion" whose B the paper reads (it is a drift, offset or fast
-#: aperiodic transient, fitted with w = 0).
+#: A mode completing less than half a cycle while it is visible is not an oscillation: it
+#: cannot be "the longer-period motion" whose B the paper reads (it is a drift, offset or
+#: fast aperiodic transient).
 MIN_HALF_CYCLES = 1.0
+
+#: A decaying mode is visible until it has fallen by this factor (to 1 % of its start):
+#: a fitted pole at omega = 0.87 rad/s with B = -43 1/s (an overdamped hinge transient, gone
+#: in 0.1 s) is not a slow oscillation, though 0.87 rad/s x 5 s exceeds half a cycle.
+VISIBLE_DECAY_FACTOR = 100.0
 
 #: Two modes are distinct only if their frequencies lie at least this fraction of the
 #: record's frequency resolution 2 pi / T apart (two aperiodic modes: their decay rates).
@@ -363,8 +368,9 @@ def fit_decay(time_s, alpha_deg, *, r2_threshold: float = PAPER_R2_THRESHOLD,
        distinct second mode carries ``ABSENT_MODE_ENERGY`` of the energy, or when every
        two-mode refinement collapses onto one pole or leaves a mode negligible.
     4. Mode 1 is the lower-frequency mode; ``b_long_per_s`` is B of the lower-frequency mode
-       among those completing at least half a cycle over the record (an aperiodic
-       component is not "the longer period motion" of Sec. III.B).
+       among those completing at least half a cycle while visible -- over the record, or
+       until a decaying mode has fallen ``VISIBLE_DECAY_FACTOR``-fold (an aperiodic or
+       overdamped component is not "the longer period motion" of Sec. III.B).
     """
     checks.in_range("r2_threshold", r2_threshold, 0.0, 1.0)
     problem, time, signal = _checked_signal(time_s, alpha_deg)
@@ -456,6 +462,15 @@ def _at_origin(amplitude: float, b: float, t0: float) -> float:
     return amplitude * math.exp(exponent) if exponent < 700.0 else math.inf
 
 
+def is_oscillatory(b_per_s: float, omega_rad_s: float, duration_s: float) -> bool:
+    """Whether a mode completes ``MIN_HALF_CYCLES`` half cycles while visible in a record
+    of ``duration_s``: over the record, or until it has decayed ``VISIBLE_DECAY_FACTOR``-fold.
+    """
+    visible = duration_s if b_per_s >= 0.0 else min(
+        duration_s, math.log(VISIBLE_DECAY_FACTOR) / -b_per_s)
+    return omega_rad_s * visible >= MIN_HALF_CYCLES * math.pi
+
+
 def _result(modes, constant, r2, ss_res, *, scale, t0, duration, samples, r2_threshold
             ) -> FitResult:
     """The FitResult of refined modes (unit signal, local time) in the caller's units."""
@@ -467,7 +482,7 @@ def _result(modes, constant, r2, ss_res, *, scale, t0, duration, samples, r2_thr
         reported.append((b, abs(omega), _at_origin(scale * math.hypot(c, s), b, t0),
                          math.remainder(phase, 2.0 * math.pi)))
     reported.sort(key=lambda mode: mode[1])
-    oscillating = [m for m in reported if m[1] * duration >= MIN_HALF_CYCLES * math.pi]
+    oscillating = [m for m in reported if is_oscillatory(m[0], m[1], duration)]
     b_long = oscillating[0][0] if oscillating else math.nan
     nan4 = (math.nan,) * 4
     (b1, w1, a1, p1), (b2, w2, a2, p2) = reported[0], reported[1] if len(reported) > 1 else nan4
