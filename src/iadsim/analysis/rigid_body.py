@@ -436,9 +436,14 @@ def exponential_descent_case(settings: ValidationSettings
 
 @dataclass(frozen=True)
 class DescentComparison:
-    """The simulated and the closed-form alpha(t) of the exponential-atmosphere descent."""
+    """The simulated and the closed-form alpha(t) of the exponential-atmosphere descent.
+
+    ``simulated_alpha_deg`` is the angle of attack at the pair's CM, alpha(C) + Q l / V
+    (the trajectory's alpha is at C; they differ by up to 0.005 deg here).
+    """
 
     trajectory: object
+    simulated_alpha_deg: np.ndarray
     closed_alpha_deg: np.ndarray
     density_growth_per_s: float
 
@@ -460,9 +465,11 @@ def exponential_descent_comparison(settings: ValidationSettings) -> DescentCompa
         density0 * speed * coefficients.reference_area_m2 * coefficients.c_l_alpha
         / (2.0 * coefficients.mass_kg)) * alpha0
     trajectory = simulate(vehicle, environment, case, settings.solver)
+    at_cm = trajectory["alpha_deg"] + trajectory["q_rate_deg_s"] * \
+        coefficients.cm_offset_m / trajectory["speed_m_s"]
     closed = exponential_descent_alpha(coefficients, trajectory.time_s, alpha0, alpha_rate0,
                                        density0, speed, growth)
-    return DescentComparison(trajectory, closed, growth)
+    return DescentComparison(trajectory, at_cm, closed, growth)
 
 
 def exponential_descent_rows(settings: ValidationSettings) -> list[ValidationRow]:
@@ -471,7 +478,7 @@ def exponential_descent_rows(settings: ValidationSettings) -> list[ValidationRow
     simulated and on the closed-form series."""
     run = exponential_descent_comparison(settings)
     time_s = run.trajectory.time_s
-    sim_ratio, sim_frequency = _last_swing(time_s, run.trajectory["alpha_deg"])
+    sim_ratio, sim_frequency = _last_swing(time_s, run.simulated_alpha_deg)
     closed_ratio, closed_frequency = _last_swing(time_s, run.closed_alpha_deg)
     duration = float(time_s[-1])
     label = (f"constant V down {-DESCENT_FLIGHT_PATH_DEG:g} deg through rho0 e^(kt), "

@@ -75,7 +75,7 @@ def validation_section(root: Path) -> tuple[Section, list]:
                               root / "validation.png")
     descent = rigid_body.exponential_descent_comparison(settings)
     descent_path = figures.validation_curve(
-        descent.trajectory.time_s, descent.trajectory["alpha_deg"], descent.closed_alpha_deg,
+        descent.trajectory.time_s, descent.simulated_alpha_deg, descent.closed_alpha_deg,
         "Rigid-body validation: constant V, exponential atmosphere",
         root / "validation_descent.png")
     section = Section(
@@ -89,8 +89,8 @@ def validation_section(root: Path) -> tuple[Section, list]:
           "(q0/q)^(1/4) exp(-1/2 int f1 dt), anchored at the first peak."),
          (descent_path.relative_to(root).as_posix(), "Simulated alpha(t) of the locked hinge "
           "at constant velocity on a straight path 60 deg down through the exponential "
-          "atmosphere, with Allen's Bessel J0/Y0 solution from the same initial alpha and "
-          "alpha'; below, their difference.")])
+          "atmosphere (alpha at the pair's centre of mass), with Allen's Bessel J0/Y0 "
+          "solution from the same initial alpha and alpha'; below, their difference.")])
     return section, table
 
 

@@ -65,7 +65,8 @@ def validation_curve(time_s, simulated_deg, closed_deg, title: str, path: Path) 
     with plt.rc_context(STYLE):
         fig, (ax, lower) = plt.subplots(2, 1, figsize=(6.5, 4.8), sharex=True,
                                         gridspec_kw={"height_ratios": (3, 1)})
-        ax.plot(time_s, simulated_deg, lw=1.6, label="simulated $\\alpha$ (locked hinge)")
+        ax.plot(time_s, simulated_deg, lw=1.6,
+                label="simulated $\\alpha$ at the pair's CM (locked hinge)")
         ax.plot(time_s, closed_deg, "k--", lw=1.0, label="closed form (Bessel $J_0$, $Y_0$)")
         ax.set_ylabel("angle of attack [deg]")
         ax.set_title(title)
