@@ -160,3 +160,25 @@ def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, field):
     err = capsys.readouterr().err
     assert err.startswith("iadsim: error: ") and field in err
     assert not (tmp_path / "bad.nc").exists()
+
+
+def test_overdamped_pitch_is_not_fitted_and_reports_its_slowest_root():
+    # Fig 6's top-left cell (kappa_hat 0.035, eta_hat 5): both pitch roots are real and the
+    # fitted 5.2 rad/s pole decays 100-fold in 0.5 s, before half a cycle.  The fit is not
+    # accepted; the linearised column holds the least-damped pitch root.
+    from iadsim import presets
+    from iadsim.analysis.modes import linear_modes
+
+    kappa_hat = 10.0 ** (-3.0 + 6.0 * 8 / 31)
+    spec = SweepSpec(case="constant-velocity", base={"cmq": "neutral", "eta_hat": 5.0},
+                     axes=(Axis("kappa_hat", (kappa_hat,)),), chunk_size=1)
+    dataset, _ = run_sweep(spec, workers=1)
+    case = dataset.isel(kappa_hat=0)
+    assert not bool(case["fit_accepted"]) and "half a cycle" in str(case["fit_reason"].values)
+    scenario = presets.paper_scenario("constant-velocity", kappa_hat, 5.0, "neutral")
+    pitch = [m for m in linear_modes(scenario.vehicle, scenario.environment, scenario.case)
+             if m.kind == "aeroshell-pitch"]
+    assert pitch and not any(m.oscillatory for m in pitch)
+    assert str(case["linear_mode_kind"].values) == "aeroshell-pitch"
+    assert float(case["linear_omega_rad_s"]) == 0.0
+    assert float(case["linear_decay_per_s"]) == max(m.decay_per_s for m in pitch)

@@ -487,7 +487,8 @@ def _result(modes, constant, r2, ss_res, *, scale, t0, duration, samples, r2_thr
     nan4 = (math.nan,) * 4
     (b1, w1, a1, p1), (b2, w2, a2, p2) = reported[0], reported[1] if len(reported) > 1 else nan4
     if not oscillating:
-        reason = "no oscillatory mode: the record holds less than half a cycle of any mode"
+        reason = ("no oscillatory mode: no mode completes half a cycle over the record "
+                  f"before it has decayed {VISIBLE_DECAY_FACTOR:g}-fold")
     elif not r2 > r2_threshold:
         reason = f"R^2 = {r2:.6f} is not above the threshold {r2_threshold}"
     else:

@@ -171,7 +171,10 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
     if math.isfinite(omega) and any(m.oscillatory for m in modes):
         mode = matching_mode(modes, omega)
     else:
-        pitch = [m for m in modes if m.kind == "aeroshell-pitch" and m.oscillatory]
+        # no fitted oscillation: the oscillatory pitch mode, else (an overdamped pitch
+        # motion) its least-damped root
+        pitch = sorted((m for m in modes if m.kind == "aeroshell-pitch"),
+                       key=lambda m: (not m.oscillatory, -m.decay_per_s))
         mode = pitch[0] if pitch else None
     if mode is not None:
         out["linear_decay_per_s"][row] = mode.decay_per_s
