@@ -498,6 +498,23 @@ def _event(structure: Structure):
                          root_finder=_BracketBisection(rtol=1e-12, atol=1e-12))
 
 
+def segment_result(code, t_end, t1, finite_slope):
+    """diffrax's result code of one segment, corrected for two cases (jnp scalars):
+
+    - a NaN or inf in the vector field makes diffrax reject every step (the error estimate
+      is inf) until the minimum step or ``max_steps``: reported as ``nonfinite``;
+    - diffrax tests the minimum step on the step it proposes after the last one, which
+      the segment's end clips: a remainder below ``min_step_s`` / 10 reports
+      ``dt_min_reached`` although the segment reached ``t1``: reported as successful.
+    """
+    results = diffrax.RESULTS
+    gave_up = (code == results.max_steps_reached._value) | \
+        (code == results.dt_min_reached._value)
+    code = jnp.where(gave_up & ~finite_slope, results.nonfinite._value, code)
+    arrived = (code == results.dt_min_reached._value) & (t_end == t1) & finite_slope
+    return jnp.where(arrived, results.successful._value, code)
+
+
 @lru_cache(maxsize=16)
 def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
     """One jitted solve of a whole batch per (structure, solver, options).
@@ -528,9 +545,6 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
                                        force_dtmin=False, **gains)
     successful = diffrax.RESULTS.successful._value
     event_occurred = diffrax.RESULTS.event_occurred._value
-    max_steps_reached = diffrax.RESULTS.max_steps_reached._value
-    dt_min_reached = diffrax.RESULTS.dt_min_reached._value
-    nonfinite = diffrax.RESULTS.nonfinite._value
     failure = TERMINATIONS.index("solver-failure")
 
     def segment(eom, stop_mach, alpha_limit, y, dt0, frozen, t0, t1, ts):
@@ -547,14 +561,9 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
         else:
             reason = stop_codes[jnp.argmax(_stop_margins(sol.ys[1][0], args, structure))]
             which = jnp.where(jnp.asarray(sol.event_mask), reason, 0)
-        # A NaN or inf in the vector field makes diffrax reject every step (its error
-        # estimate is then inf) until the minimum step (or max_steps): report it as
-        # what it is.
         slope = _vector_field(sol.ts[1][0], sol.ys[1][0], args)
-        gave_up = (sol.result._value == max_steps_reached) | \
-            (sol.result._value == dt_min_reached)
-        result = jnp.where(gave_up & ~jnp.all(jnp.isfinite(slope)), nonfinite,
-                           sol.result._value)
+        result = segment_result(sol.result._value, sol.ts[1][0], t1,
+                                jnp.all(jnp.isfinite(slope)))
         return (sol.ys[0], sol.ts[1][0], sol.ys[1][0], which, result,
                 sol.stats["num_steps"], sol.stats["num_accepted_steps"],
                 sol.stats["num_rejected_steps"])
