@@ -136,14 +136,22 @@ def test_slowly_varying_law_reduces_to_constant_velocity_decay():
     np.testing.assert_allclose(ratio, np.exp(b * time), rtol=1e-12)
 
 
-def _scalar_equation(coefficients, rho0, speed, k, alpha0, rate0, time, *, kept=0.0):
-    """alpha'' + f1 alpha' + (f2 + kept f1^2/4) alpha = 0, f_i = (a, b) rho0 e^{kt},
-    integrated."""
+def _scalar_equation(coefficients, rho0, speed, k, alpha0, rate0, time, *, terms="full"):
+    """alpha'' + f1 alpha' + (f2 + extra) alpha = 0 with f_i = (a, b) rho0 e^{kt}, integrated.
+
+    ``extra``: "full", the rest of the linear rigid-body equation -- the path's turn rate
+    f_L' = k a_L rho and the product term a_L a_M rho^2 (a = a_L + a_M); "closed", the
+    equation the Bessel form solves exactly -- f_L' and f1^2/4; "plain": nothing.
+    """
     a, b = coefficients.f1(1.0, speed), coefficients.f2(1.0, speed)
+    a_lift = coefficients.lift_turn_rate(1.0, speed)
+    extra = {"full": lambda rho: k * a_lift * rho + a_lift * (a - a_lift) * rho**2,
+             "closed": lambda rho: k * a_lift * rho + (a * rho) ** 2 / 4.0,
+             "plain": lambda rho: 0.0}[terms]
 
     def field(t, y):
         rho = rho0 * np.exp(k * t)
-        return [y[1], -a * rho * y[1] - (b * rho + kept * (a * rho) ** 2 / 4.0) * y[0]]
+        return [y[1], -a * rho * y[1] - (b * rho + extra(rho)) * y[0]]
 
     solution = solve_ivp(field, (time[0], time[-1]), [alpha0, rate0], t_eval=time,
                          method="DOP853", rtol=1e-12, atol=1e-14)
@@ -153,27 +161,31 @@ def _scalar_equation(coefficients, rho0, speed, k, alpha0, rate0, time, *, kept=
 @pytest.mark.parametrize("cmq", ["neutral", "stable", "unstable"])
 def test_bessel_solution_solves_the_exponential_atmosphere_equation(cmq):
     # Independent check of the J0/Y0 closed form: integrate the scalar equation it solves
-    # exactly -- the full one with f1^2/4 added back to f2 -- then the full equation, where
-    # dropping f1^2/4 costs a phase drift of about int f1^2 / (8 omega) dt.
+    # exactly, then the full linear equation, from which it drops the rho^2 terms:
+    # a phase drift of about int (a_L - a_M)^2 rho^2 / (8 omega) dt.
     coefficients = locked_coefficients(presets.paper_vehicle(cmq).locked(), 4.5,
                                        virtual_thrust=True)
     rho0, speed, k = 2.78e-3, 1030.0, 0.09
     time = np.linspace(0.0, 10.0, 4001)
     closed = exponential_descent_alpha(coefficients, time, 1.0, -0.2, rho0, speed, k)
-    solved = _scalar_equation(coefficients, rho0, speed, k, 1.0, -0.2, time, kept=1.0)
+    solved = _scalar_equation(coefficients, rho0, speed, k, 1.0, -0.2, time, terms="closed")
     scale = np.max(np.abs(solved))
     assert np.max(np.abs(closed - solved)) / scale < 1e-8
     direct = _scalar_equation(coefficients, rho0, speed, k, 1.0, -0.2, time)
-    f1 = coefficients.f1(rho0 * np.exp(k * time), speed)
-    omega = np.sqrt(coefficients.f2(rho0 * np.exp(k * time), speed))
-    drift = np.trapezoid(f1**2 / (8.0 * omega), time)
+    rho = rho0 * np.exp(k * time)
+    a_lift = coefficients.lift_turn_rate(rho, speed)
+    a_moment = coefficients.f1(rho, speed) - a_lift
+    omega = np.sqrt(coefficients.f2(rho, speed))
+    drift = np.trapezoid((a_lift - a_moment) ** 2 / (8.0 * omega), time)
     assert np.max(np.abs(closed - direct)) / scale < 2.0 * drift + 1e-6
     # and the density growth matters: the constant-density solution is far off by t = 10 s
-    b, omega = constant_velocity_decay(coefficients, rho0, speed)
-    frozen = _scalar_equation(coefficients, rho0, speed, 1e-12, 1.0, -0.2, time)
+    b, omega0 = constant_velocity_decay(coefficients, rho0, speed)
+    frozen = _scalar_equation(coefficients, rho0, speed, 1e-12, 1.0, -0.2, time,
+                              terms="plain")
     assert np.max(np.abs(frozen - direct)) / scale > 0.5
     assert np.max(np.abs(frozen[:400] - np.exp(b * time[:400]) * (
-        np.cos(omega * time[:400]) + (-0.2 - b) / omega * np.sin(omega * time[:400])))) < 1e-6
+        np.cos(omega0 * time[:400]) + (-0.2 - b) / omega0 * np.sin(omega0 * time[:400])))) \
+        < 1e-6
 
 
 def test_bessel_solution_tends_to_constant_density_as_k_vanishes():
@@ -184,10 +196,28 @@ def test_bessel_solution_tends_to_constant_density_as_k_vanishes():
     b, omega = constant_velocity_decay(coefficients, rho0, speed)
     expected = np.exp(b * time) * np.cos(omega * time) + np.exp(b * time) * (
         -0.2 - b) / omega * np.sin(omega * time)
-    closed = exponential_descent_alpha(coefficients, time, 1.0, -0.2, rho0, speed, 1e-4)
-    # relative size of the k terms over 3 s: k t / 2 ~ 1.5e-4 in the frequency
-    np.testing.assert_allclose(closed, expected, atol=2e-2)
-    assert np.max(np.abs(closed - expected)) > 0.0
+    # measured 2.8e-3 and 1.9e-4: the k terms (density e^{kt}, frequency x e^{kt/2}:
+    # omega t k t / 2 = 5e-3 at k = 1e-4, t = 3 s) down to the floor of the dropped
+    # f1^2/4 (9e-6 of omega^2: a phase of 1.5e-4 after omega t = 33 rad)
+    for k, tolerance in ((1e-4, 5e-3), (1e-6, 3e-4)):
+        closed = exponential_descent_alpha(coefficients, time, 1.0, -0.2, rho0, speed, k)
+        assert np.max(np.abs(closed - expected)) < tolerance
+
+
+def test_descent_run_follows_the_bessel_solution_at_the_pair_cm():
+    # At 0.1 deg (linear) with neutral C_mQ: measured 1.1e-3 of the amplitude, the dropped
+    # rho^2 terms.  alpha at C instead of the CM is 9e-3 off (Q l / V up to 1.1e-3 deg).
+    from iadsim.analysis.rigid_body import exponential_descent_comparison
+
+    run = exponential_descent_comparison(ValidationSettings(cmq="neutral", alpha_deg=0.1))
+    amplitude = np.max(np.abs(run.simulated_alpha_deg))
+    assert np.max(np.abs(run.simulated_alpha_deg - run.closed_alpha_deg)) < 2e-3 * amplitude
+    at_c = run.trajectory["alpha_deg"]
+    assert np.max(np.abs(at_c - run.closed_alpha_deg)) > 5e-3 * amplitude
+    # the density grew e^{kT} as the closed form assumes (straight path, no gravity)
+    density = run.trajectory["density_kg_m3"]
+    assert density[-1] / density[0] == pytest.approx(
+        np.exp(run.density_growth_per_s * run.trajectory.time_s[-1]), rel=1e-5)
 
 
 def test_bessel_solution_refuses_a_climb():

@@ -102,6 +102,11 @@ class RigidBodyCoefficients:
         return density_kg_m3 * speed_m_s * s * (self.c_l_alpha / (2.0 * m)
                                                  - d * d * self.c_mq / (4.0 * i))
 
+    def lift_turn_rate(self, density_kg_m3, speed_m_s):
+        """f_L = rho V S C_L,alpha / 2m [1/s]: gamma' = f_L alpha, the lift part of f1."""
+        return density_kg_m3 * speed_m_s * self.reference_area_m2 * self.c_l_alpha / (
+            2.0 * self.mass_kg)
+
     def f2(self, density_kg_m3, speed_m_s):
         """Stiffness f2 [1/s^2] (leading term)."""
         s, d, i = self.reference_area_m2, self.reference_length_m, self.inertia_kg_m2
@@ -222,9 +227,15 @@ def exponential_descent_alpha(coefficients: RigidBodyCoefficients, time_s, alpha
 
     Notes
     -----
-    With f1 = a rho and f2 = b rho, alpha = beta exp(-1/2 int f1 dt) turns the equation into
-    beta'' + (f2 - f1'/2 - f1^2/4) beta = 0.  Dropping f1^2/4 (relative size (f1/2)^2/f2,
-    1e-5 here) leaves beta'' + Omega^2 e^{kt} beta = 0, Omega^2 = (b - k a/2) rho0, which
+    With varying density the linear equation gains the rate of the path's turn: from
+    alpha' = Q - f_L alpha (gamma' = f_L alpha, f_L = rho V S C_L,alpha / 2m),
+
+        alpha'' + f1 alpha' + (f2 + f_L' + product term) alpha = 0,
+
+    f1 = a rho, f2 = b rho, f_L = a_L rho, so f_L' = k a_L rho.  alpha = beta
+    exp(-1/2 int f1 dt) gives beta'' + (f2 + f_L' - f1'/2 - f1^2/4 + product) beta = 0.
+    Dropping the terms in rho^2 (relative size (f1/2)^2 / f2, 1e-5 here) leaves
+    beta'' + Omega^2 e^{kt} beta = 0, Omega^2 = (b + k a_L - k a/2) rho0, which
     z = (2 Omega / k) e^{kt/2} turns into Bessel's equation of order 0:
     beta = C1 J0(z) + C2 Y0(z) (Allen, NACA TN 4048, 1957; Tobak & Allen, NACA TN 4275).
     C1, C2 follow from alpha0 and alpha_rate0.
@@ -232,10 +243,11 @@ def exponential_descent_alpha(coefficients: RigidBodyCoefficients, time_s, alpha
     k = checks.positive("density_growth_per_s", density_growth_per_s)
     a = coefficients.f1(1.0, speed_m_s)
     b = coefficients.f2(1.0, speed_m_s)
-    omega_squared = (b - 0.5 * k * a) * density0_kg_m3
+    a_lift = coefficients.lift_turn_rate(1.0, speed_m_s)
+    omega_squared = (b + k * a_lift - 0.5 * k * a) * density0_kg_m3
     if not omega_squared > 0.0:
-        raise InputError("coefficients", "give an oscillatory alpha equation (f2 > k f1 / 2) "
-                         "for the Bessel solution", omega_squared)
+        raise InputError("coefficients", "give an oscillatory alpha equation "
+                         "(f2 + f_L' > f1'/2) for the Bessel solution", omega_squared)
     z0 = 2.0 * math.sqrt(omega_squared) / k
     f1_0 = a * density0_kg_m3
     system = np.array([[special.j0(z0), special.y0(z0)],
@@ -439,7 +451,7 @@ class DescentComparison:
     """The simulated and the closed-form alpha(t) of the exponential-atmosphere descent.
 
     ``simulated_alpha_deg`` is the angle of attack at the pair's CM, alpha(C) + Q l / V
-    (the trajectory's alpha is at C; they differ by up to 0.005 deg here).
+    (the trajectory's alpha is at C; they differ by up to 0.011 deg here, neutral C_mQ).
     """
 
     trajectory: object
@@ -461,9 +473,7 @@ def exponential_descent_comparison(settings: ValidationSettings) -> DescentCompa
         atmosphere.scale_height_m
     # alpha' = Q - gamma' with gamma' = L / (m V) at the start (no gravity)
     alpha0 = case.initial.alpha_deg
-    alpha_rate0 = case.initial.q_deg_s - (
-        density0 * speed * coefficients.reference_area_m2 * coefficients.c_l_alpha
-        / (2.0 * coefficients.mass_kg)) * alpha0
+    alpha_rate0 = case.initial.q_deg_s - coefficients.lift_turn_rate(density0, speed) * alpha0
     trajectory = simulate(vehicle, environment, case, settings.solver)
     at_cm = trajectory["alpha_deg"] + trajectory["q_rate_deg_s"] * \
         coefficients.cm_offset_m / trajectory["speed_m_s"]
@@ -478,24 +488,27 @@ def exponential_descent_rows(settings: ValidationSettings) -> list[ValidationRow
     simulated and on the closed-form series."""
     run = exponential_descent_comparison(settings)
     time_s = run.trajectory.time_s
-    sim_ratio, sim_frequency = _last_swing(time_s, run.simulated_alpha_deg)
-    closed_ratio, closed_frequency = _last_swing(time_s, run.closed_alpha_deg)
+    sim_ratio, sim_frequency, span = _last_swing(time_s, run.simulated_alpha_deg)
+    closed_ratio, closed_frequency, _ = _last_swing(time_s, run.closed_alpha_deg)
     duration = float(time_s[-1])
     label = (f"constant V down {-DESCENT_FLIGHT_PATH_DEG:g} deg through rho0 e^(kt), "
              f"k = {run.density_growth_per_s:.3g}/s, Bessel J0/Y0")
     return [
-        _row(f"{label}: amplitude ratio over {duration:.2f} s", closed_ratio, sim_ratio,
-             DESCENT_RTOL, "DESCENT_RTOL"),
+        _row(f"{label}: amplitude ratio, last to first half swing, {span:.2f} s apart",
+             closed_ratio, sim_ratio, DESCENT_RTOL, "DESCENT_RTOL"),
         _row(f"{label}: last swing's frequency [rad/s] (density x"
-             f"{math.exp(run.density_growth_per_s * duration):.2f})", closed_frequency,
-             sim_frequency, DESCENT_RTOL, "DESCENT_RTOL"),
+             f"{math.exp(run.density_growth_per_s * duration):.2f} in {duration:.2f} s)",
+             closed_frequency, sim_frequency, DESCENT_RTOL, "DESCENT_RTOL"),
     ]
 
 
-def _last_swing(time_s, alpha) -> tuple[float, float]:
-    """(last / first half swing, pi / duration of the last half swing) of a series."""
+def _last_swing(time_s, alpha) -> tuple[float, float, float]:
+    """(last / first half swing, pi / duration of the last half swing, time between the
+    two swings' midpoints) of a series."""
     t_start, t_end, swing = half_swings(time_s, alpha)
-    return float(swing[-1] / swing[0]), float(math.pi / (t_end[-1] - t_start[-1]))
+    span = 0.5 * (t_start[-1] + t_end[-1] - t_start[0] - t_end[0])
+    return (float(swing[-1] / swing[0]), float(math.pi / (t_end[-1] - t_start[-1])),
+            float(span))
 
 
 def validation_table(settings: ValidationSettings | None = None) -> list[ValidationRow]:
