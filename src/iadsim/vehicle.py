@@ -52,7 +52,8 @@ class Body:
                                                          rel_tol=1e-6):
                 raise InputError(f"aero.{name}", f"equal the body's {name} "
                                  f"{getattr(self, name):g} (the coefficients are "
-                                 "normalised with it)", recorded)
+                                 "normalised with it: set the geometry's or the body's "
+                                 f"{name} so that they agree)", recorded)
 
     @property
     def inertia_about_c_kg_m2(self) -> float:

@@ -90,6 +90,10 @@ def test_preset_tables_round_trip_through_the_loader():
      "nose_radius_m = 0.5, base_radius_m = 1.0, shoulder_radius_m = 0.1, "
      "reference_station_m = 0.0}\n",
      "vehicle.aeroshell.aero.reference_area_m2", "equal the body's reference_area_m2 15.9"),
+    # the paper's IAD geometry with its annulus area given, but another length than 10.18
+    ("[vehicle]\npreset='paper'\n[vehicle.iad.aero]\nmodel = 'newtonian'\nmach = 5.0\n"
+     "gamma = 1.33\ngeometry = {preset = 'paper-iad', reference_length_m = 10.0}\n",
+     "vehicle.iad.aero.reference_length_m", "equal the body's reference_length_m 10.18"),
 ])
 def test_bad_values_name_field_and_rule(tmp_path, text, field, rule):
     with pytest.raises(InputError) as error:
