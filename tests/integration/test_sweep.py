@@ -182,3 +182,21 @@ def test_overdamped_pitch_is_not_fitted_and_reports_its_slowest_root():
     assert str(case["linear_mode_kind"].values) == "aeroshell-pitch"
     assert float(case["linear_omega_rad_s"]) == 0.0
     assert float(case["linear_decay_per_s"]) == max(m.decay_per_s for m in pitch)
+
+
+def test_a_store_in_use_is_refused_and_then_free(tmp_path):
+    # Two runs of one spec on one store would delete each other's half-written files.
+    from iadsim.errors import InputError
+
+    spec = small_spec()
+    path = tmp_path / "busy.nc"
+    store = ChunkStore(tmp_path / "busy.nc.chunks", spec.content_hash())
+    with store.locked():
+        with pytest.raises(InputError) as caught:
+            run_sweep(spec, path, workers=1)
+        assert caught.value.field == "output" and "locked" in str(caught.value)
+        assert not path.exists()
+    # released: the run goes ahead (a killed holder's lock goes with its process: see
+    # tests/integration/test_interruption.py, whose rerun follows a SIGKILL)
+    dataset, summary = run_sweep(spec, path, workers=1)
+    assert summary.complete and path.exists()

@@ -21,6 +21,7 @@ JAX is imported only when something is computed.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable
@@ -347,16 +348,23 @@ def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
     -------
     (xarray.Dataset or None, SweepSummary)
     """
-    from iadsim.sweep.distributed import make_runner
-
     started = time.perf_counter()
     if spec.linear_only:
         return _run_linear(spec, output, progress, started)
     if store_directory is None and output is not None:
         store_directory = default_directory(output)
     store = ChunkStore(store_directory, spec.content_hash()) if store_directory else None
-    if store:
-        store.discard_partial()
+    with store.locked() if store else contextlib.nullcontext():
+        return _run_chunks(spec, output, store, started, workers=workers, scheduler=scheduler,
+                           cluster_workers=cluster_workers, client=client, progress=progress,
+                           stop_after_chunks=stop_after_chunks)
+
+
+def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_workers, client,
+                progress, stop_after_chunks):
+    """:func:`run_sweep` of a chunked (not linear-only) spec, its store held."""
+    from iadsim.sweep.distributed import make_runner
+
     chunks, radius = _resolve_plan(spec, store)
     results: dict[int, dict] = {}
     done = store.completed() if store else set()

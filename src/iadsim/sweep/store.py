@@ -14,12 +14,18 @@ interrupted or killed run leaves either a complete chunk or none.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
 from pathlib import Path
 
 import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: no lock
+    fcntl = None
 
 from iadsim.errors import InputError
 
@@ -98,11 +104,35 @@ class ChunkStore:
         with np.load(self.path(index), allow_pickle=False) as data:
             return {name: data[name] for name in data.files}
 
+    @property
+    def lock_path(self) -> Path:
+        return self.directory / f"lock-{self.spec_hash}"
+
+    @contextlib.contextmanager
+    def locked(self):
+        """Hold the store for one run of its spec and sweep a killed run's leftovers.
+
+        A second run of the same spec on the same store while this one runs is refused
+        (an exclusive ``flock``, released by the kernel when the holder exits, killed or
+        not; not taken where ``fcntl`` is missing).
+        """
+        self.directory.mkdir(parents=True, exist_ok=True)
+        with open(self.lock_path, "a") as handle:
+            if fcntl is not None:
+                try:
+                    fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except BlockingIOError:
+                    raise InputError("output", "not be computed by another running sweep "
+                                     f"(its store {self.directory} is locked)",
+                                     str(self.lock_path)) from None
+            self.discard_partial()
+            yield self
+
     def discard_partial(self) -> int:
         """Delete this spec's half-written temporary files (a killed run's); their count.
 
-        Only the process driving the sweep writes to its store, so at its start any
-        temporary file of the same spec is a leftover.
+        Only the process holding :meth:`locked` writes to the store, so any temporary
+        file of the same spec is then a leftover.
         """
         if not self.directory.exists():
             return 0
@@ -118,6 +148,7 @@ class ChunkStore:
         for index in self.completed():
             self.path(index).unlink(missing_ok=True)
         self.manifest_path.unlink(missing_ok=True)
+        self.lock_path.unlink(missing_ok=True)
         try:
             self.directory.rmdir()
         except OSError:
