@@ -69,7 +69,7 @@ def fingerprint(paths):
     return out
 
 
-def kill_part_way(command, output):
+def kill_part_way(command, output, sig=signal.SIGKILL):
     process = subprocess.Popen(command, env=environment(), stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + START_TIMEOUT_S
@@ -81,14 +81,14 @@ def kill_part_way(command, output):
             if time.monotonic() > deadline:
                 pytest.fail("too few chunk files within the start-up timeout")
             time.sleep(0.005)
-        os.killpg(process.pid, signal.SIGKILL)  # the CLI and its worker processes
+        os.killpg(process.pid, sig)  # the CLI and its worker processes, as Ctrl-C would
     finally:
         if process.poll() is None:
             try:
                 os.killpg(process.pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
-        process.communicate()
+        process.communicate(timeout=120 if sig != signal.SIGKILL else None)
     return process.returncode
 
 
@@ -136,3 +136,30 @@ def test_killed_sweep_resumes_to_the_uninterrupted_dataset(tmp_path, assert_data
     resumed_dataset = sweep_dataset.read(output)
     assert set(resumed_dataset["status"].values) == {"success"}
     assert_datasets_identical(sweep_dataset.read(reference_path), resumed_dataset)
+
+
+def test_ctrl_c_keeps_the_finished_chunks_and_says_so(tmp_path):
+    spec_path = tmp_path / "spec.toml"
+    spec_path.write_text(SPEC_TOML)
+    output = tmp_path / "sweep.nc"
+    command = sweep_command(spec_path, output, workers=2)
+    process = subprocess.Popen(command, env=environment(), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.monotonic() + START_TIMEOUT_S
+    while len(chunk_files(output)) < KILL_AFTER_CHUNKS:
+        assert process.poll() is None, process.stderr.read().decode()
+        assert time.monotonic() < deadline, "too few chunk files within the start-up timeout"
+        time.sleep(0.005)
+    os.killpg(process.pid, signal.SIGINT)  # Ctrl-C: the whole foreground group
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr.decode()
+    kept = len(chunk_files(output))  # one case per chunk
+    message = re.search(r"interrupted; (\d+) of (\d+) cases are kept in (\S+):",
+                        stderr.decode())
+    assert message, stderr.decode()
+    assert (int(message.group(1)), int(message.group(2))) == (kept, CASES)
+    assert "Traceback" not in stderr.decode() and not output.exists()
+    rerun = subprocess.run(sweep_command(spec_path, output, workers=1), env=environment(),
+                           capture_output=True, text=True, timeout=300)
+    assert rerun.returncode == 0, rerun.stderr
+    assert resumed_counts(rerun.stdout) == (CASES, CASES - kept, kept, 0)

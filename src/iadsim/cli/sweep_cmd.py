@@ -164,9 +164,12 @@ class _Progress:
         self.enabled = enabled
         self.bar = None
         self.last = 0
+        self.total = 0
 
     def __call__(self, done: int, total: int) -> None:
+        self.total = total
         if not self.enabled:
+            self.last = done
             return
         if self.bar is None:
             from tqdm import tqdm
@@ -186,6 +189,7 @@ class _Progress:
 def run(args) -> int:
     from iadsim.sweep import dataset as sweep_dataset
     from iadsim.sweep.run import run_sweep
+    from iadsim.sweep.store import default_directory
 
     if args.output.suffix != ".nc":
         raise InputError("--output", "end in .nc (NetCDF)", str(args.output))
@@ -206,6 +210,12 @@ def run(args) -> int:
         dataset, summary = run_sweep(spec, args.output, workers=args.workers,
                                      scheduler=args.scheduler,
                                      cluster_workers=args.local_cluster, progress=progress)
+    except KeyboardInterrupt:
+        progress.close()
+        print(f"sweep: interrupted; {progress.last} of {progress.total or spec.size} cases "
+              f"are kept in {default_directory(args.output)}: rerun the same command to "
+              "compute the rest", file=sys.stderr)
+        raise
     finally:
         progress.close()
     written = [str(args.output)]
