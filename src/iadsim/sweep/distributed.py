@@ -156,7 +156,7 @@ class DaskRunner:
         if client is not None:
             self._client = client
         elif address is not None:
-            self._client = _connect(Client, address)
+            self._client = _connect(address)
         else:
             import dask
 
@@ -198,15 +198,17 @@ class DaskRunner:
                 self._cluster.close()
 
 
-def _connect(client_class, address: str):
+def _connect(address: str):
     """A client of the scheduler at ``address``; an unreachable or malformed address is an
     input error naming it (dask gives up after its connect timeout, 30 s by default)."""
+    from distributed import Client
+
     from iadsim.errors import InputError
 
     # Not the default client: one that fails to connect would leave dask configured for a
     # distributed scheduler with no client (``scheduler = "dask.distributed"``).
     try:
-        return client_class(address, set_as_default=False)
+        return Client(address, set_as_default=False)
     except (OSError, ValueError, TypeError) as error:  # TimeoutError is an OSError
         raise InputError("scheduler", "be the address of a running dask scheduler "
                          f"({type(error).__name__}: {error})", address) from None
