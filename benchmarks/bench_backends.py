@@ -38,6 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
+KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
+
 
 def sample(case: str, count: int, seed: int, cmq: str):
     """(kappa_hat, eta_hat) pairs, log-uniform over the map."""
@@ -72,9 +74,9 @@ def run_jax(case: str, points, chunk_size: int, threads: int):
     from iadsim.sweep.run import build_batch
     from iadsim.sweep.spec import Axis, SweepSpec
 
-    spec = SweepSpec(case=case, points=(Axis("kappa_hat", tuple(p[0] for p in points)),
-                                        Axis("eta_hat", tuple(p[1] for p in points)),
-                                        Axis("cmq", tuple(p[2] for p in points))))
+    spec = SweepSpec.of_preset(case, points=(Axis(KAPPA, tuple(p[0] for p in points)),
+                                        Axis(ETA, tuple(p[1] for p in points)),
+                                        Axis("vehicle.cmq", tuple(p[2] for p in points))))
     options = BackendOptions()
     start = time.perf_counter()
     batch, _, _ = build_batch(spec, np.arange(spec.size))

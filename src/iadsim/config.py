@@ -29,10 +29,14 @@ from iadsim.simulate import SolverOptions
 from iadsim.vehicle import Body, Interface, Vehicle
 
 SECTIONS = ("vehicle", "interface", "environment", "case", "solver")
+#: Tables of a task on top of a run configuration (a sweep, a Monte Carlo run): a run
+#: reads past them, so the same file serves ``iadsim simulate`` and that task.
+TASK_SECTIONS = ("sweep", "montecarlo")
 BODY_FIELDS = ("mass_kg", "inertia_kg_m2", "x_cm_m", "z_cm_m", "reference_area_m2",
                "reference_length_m")
 INTERFACE_KEYS = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad")
-ATMOSPHERES = ("exponential", "constant")
+ATMOSPHERES = ("exponential", "constant", "us1976", "table")
+TABLE_ATMOSPHERE_KEYS = ("file", "gas_constant_j_kg_k", "gamma")
 
 
 @dataclass(frozen=True)
@@ -152,7 +156,7 @@ def _vehicle(table: dict, base_dir: Path) -> tuple[Vehicle, str]:
     return vehicle, cmq
 
 
-def _environment(table: dict, case_name: str) -> Environment:
+def _environment(table: dict, case_name: str, base_dir: Path = Path(".")) -> Environment:
     preset = _preset_name(table, "environment", presets.ENVIRONMENTS)
     if preset is None and not table:
         preset = presets.case_environment(case_name)
@@ -162,21 +166,14 @@ def _environment(table: dict, case_name: str) -> Environment:
         if base is None:
             raise InputError("environment.atmosphere", f"be one of {', '.join(ATMOSPHERES)}",
                              "missing")
-        kind = "constant" if isinstance(base.atmosphere, atmosphere.ConstantAtmosphere) \
-            else "exponential"
+        kind = atmosphere_kind(base.atmosphere)
     if kind not in ATMOSPHERES:
         raise InputError("environment.atmosphere", f"be one of {', '.join(ATMOSPHERES)}", kind)
     rest = {k: v for k, v in table.items() if k not in ("preset", "atmosphere", "gravity_m_s2")}
     base_atmosphere = base.atmosphere if base else None
-    if kind == "constant":
-        if not isinstance(base_atmosphere, atmosphere.ConstantAtmosphere):
-            base_atmosphere = None
-        model = _build(atmosphere.ConstantAtmosphere, rest, "environment", base_atmosphere)
-    else:
-        if not isinstance(base_atmosphere, atmosphere.ExponentialAtmosphere):
-            base_atmosphere = None
-        model = _build(atmosphere.ExponentialAtmosphere, rest, "environment", base_atmosphere,
-                       temperature=atmosphere.GlennMarsTemperature())
+    if base_atmosphere is not None and atmosphere_kind(base_atmosphere) != kind:
+        base_atmosphere = None
+    model = _atmosphere(kind, rest, base_atmosphere, preset, base_dir)
     gravity = table.get("gravity_m_s2", base.gravity_m_s2 if base else None)
     if gravity is None:
         raise InputError("environment.gravity_m_s2", "be given (no default without a preset)",
@@ -186,6 +183,43 @@ def _environment(table: dict, case_name: str) -> Environment:
                            gravity_m_s2=_typed(gravity, float, "environment.gravity_m_s2"))
     except InputError as error:
         raise error.within("environment") from None
+
+
+def atmosphere_kind(model) -> str:
+    """The ``environment.atmosphere`` name of an atmosphere model."""
+    if isinstance(model, atmosphere.ConstantAtmosphere):
+        return "constant"
+    if isinstance(model, atmosphere.ExponentialAtmosphere):
+        return "exponential"
+    if model is atmosphere.us1976():
+        return "us1976"
+    return "table"
+
+
+def _atmosphere(kind: str, rest: dict, base, preset: str | None, base_dir: Path):
+    if kind == "constant":
+        return _build(atmosphere.ConstantAtmosphere, rest, "environment", base)
+    if kind == "exponential":
+        return _build(atmosphere.ExponentialAtmosphere, rest, "environment", base,
+                      temperature=atmosphere.GlennMarsTemperature())
+    if kind == "us1976":
+        checks.known_keys(rest, (), "environment")
+        return atmosphere.us1976()
+    checks.known_keys(rest, TABLE_ATMOSPHERE_KEYS, "environment")
+    if "file" not in rest:
+        raise InputError("environment.file", "be given for a tabulated atmosphere (CSV or "
+                         "NetCDF: altitude_m, density_kg_m3, temperature_k or "
+                         "speed_of_sound_m_s)", "missing")
+    gas = presets.GAS_PROPERTIES.get(preset, {})
+    values = {}
+    for name in ("gas_constant_j_kg_k", "gamma"):
+        value = rest.get(name, gas.get(name))
+        if value is None:
+            raise InputError(f"environment.{name}", "be given for a tabulated atmosphere "
+                             "(or name an environment preset)", "missing")
+        values[name] = _typed(value, float, f"environment.{name}")
+    path = Path(_typed(rest["file"], str, "environment.file"))
+    return atmosphere.read_profile(path if path.is_absolute() else base_dir / path, **values)
 
 
 def _case(table: dict) -> Case:
@@ -247,6 +281,7 @@ def merge(base: dict, overlay: dict) -> dict:
 
 def from_dict(tables: dict, base_dir: Path | str = ".") -> RunConfig:
     """Validate merged TOML tables and build the run."""
+    tables = {key: value for key, value in tables.items() if key not in TASK_SECTIONS}
     checks.known_keys(tables, SECTIONS, "config")
     for name in SECTIONS:
         if name in tables and not isinstance(tables[name], dict):
@@ -254,7 +289,9 @@ def from_dict(tables: dict, base_dir: Path | str = ".") -> RunConfig:
     case = _case(tables.get("case", {}))
     case_preset = tables.get("case", {}).get("preset", "free-flight")
     environment = _environment(tables.get("environment", {}),
-                               case_preset if case_preset in presets.CASES else "free-flight")
+                               case_preset if case_preset in presets.CASES else "free-flight",
+                               Path(base_dir))
+    atmosphere.check_altitude(environment.atmosphere, case.initial.altitude_m)
     vehicle, _ = _vehicle(tables.get("vehicle", {"preset": "paper"}), Path(base_dir))
     if "interface" not in tables:
         raise InputError("interface", "be given: kappa_hat and eta_hat, or kappa_nm_per_rad "
@@ -307,46 +344,15 @@ def load(path: Path | str, overlay: dict | None = None) -> RunConfig:
 
 def preset_tables(case_name: str = "free-flight", kappa_hat: float = 3.0,
                   eta_hat: float = 2.0, cmq: str = "neutral") -> dict:
-    """A complete, explicit config (every physical value written out) for the paper setup."""
-    # Aero tables carry Table 2's stable C_mQ; the ``cmq`` setting applies it on load.
-    vehicle = presets.paper_vehicle("stable")
-    environment = presets.environment(presets.case_environment(case_name))
-    case = presets.case(case_name)
+    """A complete, explicit config (every physical value written out) for the paper setup:
+    the presets expanded by :func:`iadsim.paths.explicit_tables` (aero tables carry Table
+    2's stable C_mQ; the ``cmq`` setting applies it on load)."""
+    from iadsim import paths
 
-    def fields(obj, skip=()):
-        out = {}
-        for f in dataclasses.fields(obj):
-            value = getattr(obj, f.name)
-            if f.name in skip:
-                continue
-            out[f.name] = "none" if value is None else value
-        return out
-
-    from iadsim.aero.linear import LinearAero
-
-    def aero_table(model):
-        if isinstance(model, LinearAero):
-            return {"model": "linear", **fields(model)}
-        from iadsim.aero.config import aero_to_table
-
-        return aero_to_table(model)
-
-    vehicle_table = {"cmq": cmq, "rigid": False}
-    for name in ("aeroshell", "iad"):
-        body = getattr(vehicle, name)
-        vehicle_table[name] = {**fields(body, skip=("aero",)), "aero": aero_table(body.aero)}
-    held = environment.atmosphere
-    if isinstance(held, atmosphere.ConstantAtmosphere):
-        environment_table = {"atmosphere": "constant", **fields(held)}
-    else:
-        environment_table = {"atmosphere": "exponential", **fields(held, skip=("temperature",))}
-    environment_table["gravity_m_s2"] = environment.gravity_m_s2
-    case_table = fields(case, skip=("initial",))
-    case_table["initial"] = fields(case.initial)
-    return {
-        "vehicle": vehicle_table,
-        "interface": {"kappa_hat": kappa_hat, "eta_hat": eta_hat},
-        "environment": environment_table,
-        "case": case_table,
-        "solver": fields(SolverOptions()),
-    }
+    tables = paths.explicit_tables({"case": {"preset": case_name},
+                                    "vehicle": {"preset": "paper", "cmq": cmq}})
+    solver = SolverOptions()
+    return {"vehicle": tables["vehicle"],
+            "interface": {"kappa_hat": kappa_hat, "eta_hat": eta_hat},
+            "environment": tables["environment"], "case": tables["case"],
+            "solver": {f.name: getattr(solver, f.name) for f in dataclasses.fields(solver)}}

@@ -15,5 +15,7 @@ class Environment:
 
     def __post_init__(self) -> None:
         checks.non_negative("gravity_m_s2", self.gravity_m_s2)
-        if not (hasattr(self.atmosphere, "density") and hasattr(self.atmosphere, "speed_of_sound")):
-            raise InputError("atmosphere", "be an atmosphere model", type(self.atmosphere).__name__)
+        for name in ("density", "speed_of_sound", "altitude_range_m"):
+            if not hasattr(self.atmosphere, name):
+                raise InputError("atmosphere", f"be an atmosphere model (with {name})",
+                                 type(self.atmosphere).__name__)

@@ -22,6 +22,10 @@ def combined_moment_slope_area_length(vehicle: Vehicle, mach: float) -> float:
 
 def aerodynamic_stiffness(vehicle: Vehicle, dynamic_pressure_pa: float, mach: float) -> float:
     """Denominator of eq (25): -C_m,alpha,comb q_inf,0 (S + S') d'  [N m / rad]."""
+    if not dynamic_pressure_pa > 0.0:
+        raise InputError("interface", "be given as kappa_nm_per_rad and eta_nms_per_rad: "
+                         "kappa_hat and eta_hat need a positive initial dynamic pressure "
+                         "(eq 25)", dynamic_pressure_pa)
     stiffness = -combined_moment_slope_area_length(vehicle, mach) * dynamic_pressure_pa
     if stiffness <= 0.0:
         raise InputError("vehicle.aero", "be statically stable about C (combined C_m,alpha < 0) "

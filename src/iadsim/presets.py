@@ -10,8 +10,19 @@ from iadsim.environment import Environment
 from iadsim.vehicle import Body, Interface, Vehicle
 
 VEHICLES = ("paper",)
-ENVIRONMENTS = ("mars", "mars-constant-density")
+ENVIRONMENTS = ("mars", "mars-constant-density", "earth")
 CASES = ("free-flight", "constant-velocity")
+
+#: Gas constant and ratio of specific heats of each environment preset's air (used by a
+#: tabulated atmosphere given with temperatures): PHYSICS.md s.4 for Mars, US-1976 for Earth.
+GAS_PROPERTIES = {
+    "mars": {"gas_constant_j_kg_k": constants.MARS_GAS_CONSTANT_J_KG_K,
+             "gamma": constants.MARS_GAMMA},
+    "mars-constant-density": {"gas_constant_j_kg_k": constants.MARS_GAS_CONSTANT_J_KG_K,
+                              "gamma": constants.MARS_GAMMA},
+    "earth": {"gas_constant_j_kg_k": constants.EARTH_GAS_CONSTANT_J_KG_K,
+              "gamma": constants.EARTH_GAMMA},
+}
 
 # Table 2, stable (negative) C_mQ about C for each body.
 PAPER_STABLE_CMQ = {"aeroshell": -0.360, "iad": -0.311}
@@ -44,8 +55,12 @@ def paper_vehicle(cmq: str = "neutral", interface: Interface | None = None) -> V
 def environment(name: str) -> Environment:
     """'mars': exponential Mars atmosphere with gravity.  'mars-constant-density': density
     held at Table 3's 2.78e-3 kg/m^3 and the speed of sound of the altitude where the
-    exponential model has that density (about 20 km)."""
+    exponential model has that density (about 20 km).  'earth': the U.S. Standard
+    Atmosphere 1976 (0-150 km) and standard gravity."""
     checks.one_of("environment", name, ENVIRONMENTS)
+    if name == "earth":
+        return Environment(atmosphere=atmosphere.us1976(),
+                           gravity_m_s2=constants.EARTH_GRAVITY_M_S2)
     mars = atmosphere.mars_exponential()
     if name == "mars":
         return Environment(atmosphere=mars, gravity_m_s2=constants.MARS_GRAVITY_M_S2)
@@ -90,7 +105,7 @@ def case_environment(case_name: str) -> str:
 
 def initial_flight_condition(environment_: Environment, case_: Case) -> tuple[float, float]:
     """(q_inf,0 [Pa], Mach_0) of a case: the reference of kappa_hat (eq 25)."""
-    h0 = case_.initial.altitude_m
+    h0 = atmosphere.check_altitude(environment_.atmosphere, case_.initial.altitude_m)
     speed = case_.initial.mach * float(environment_.atmosphere.speed_of_sound(h0))
     density = float(environment_.atmosphere.density(h0))
     return 0.5 * density * speed * speed, case_.initial.mach

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from iadsim import checks
+from iadsim import atmosphere, checks
 from iadsim.case import Case, initial_state_vector
 from iadsim.constants import DEG
 from iadsim.dynamics import EquationsOfMotion, flow_at_c
@@ -72,6 +72,13 @@ def equations_for(vehicle: Vehicle, environment: Environment, case: Case) -> Equ
 
 def _events(eom: EquationsOfMotion, case: Case):
     events, names = [], []
+    low, high = eom.atmosphere.altitude_range_m
+    if math.isfinite(low) or math.isfinite(high):
+        def altitude_range(t, y):
+            return min(y[6] - low, high - y[6])
+        altitude_range.terminal, altitude_range.direction = True, -1
+        events.append(altitude_range)
+        names.append("altitude-range")
     if case.stop_mach is not None:
         def mach_floor(t, y):
             return flow_at_c(y, eom.atmosphere).mach - case.stop_mach
@@ -104,6 +111,7 @@ def simulate(vehicle: Vehicle, environment: Environment, case: Case,
         derived quantities, status, termination reason and solver statistics.
     """
     solver = solver or SolverOptions()
+    atmosphere.check_altitude(environment.atmosphere, case.initial.altitude_m)
     eom = equations_for(vehicle, environment, case)
     speed_of_sound = float(environment.atmosphere.speed_of_sound(case.initial.altitude_m))
     y0 = initial_state_vector(case.initial, speed_of_sound)
@@ -124,13 +132,16 @@ def simulate(vehicle: Vehicle, environment: Environment, case: Case,
     samples = max(int(math.ceil(case.duration_s * solver.samples_per_s)), 1)
     t_eval = np.linspace(0.0, case.duration_s, samples + 1)
     try:
-        result = solve_ivp(rhs, (0.0, case.duration_s), y0, method=solver.method,
-                           t_eval=t_eval, events=events or None, rtol=solver.rtol,
-                           atol=solver.atol, dense_output=False)
+        # An overflowing state (e.g. eta_hat = 1e300) ends the run through the finiteness
+        # checks of ``rhs`` with one reason, not with a screenful of RuntimeWarnings.
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            result = solve_ivp(rhs, (0.0, case.duration_s), y0, method=solver.method,
+                               t_eval=t_eval, events=events or None, rtol=solver.rtol,
+                               atol=solver.atol, dense_output=False)
     except _SolverAbort as abort:
         return Trajectory.failed(case.name, abort.reason, calls[0])
     time, states = result.t, result.y
-    reason = "duration"
+    reason, message = "duration", result.message
     if result.status == 1:
         for name, t_event, y_event in zip(names, result.t_events, result.y_events, strict=True):
             if len(t_event):
@@ -140,14 +151,18 @@ def simulate(vehicle: Vehicle, environment: Environment, case: Case,
                 break
     elif result.status == -1:
         reason = "solver-failure"
+    if reason == "altitude-range":
+        low, high = environment.atmosphere.altitude_range_m
+        message = (f"left the atmosphere's valid range [{low:g}, {high:g}] m at "
+                   f"t = {time[-1]:.6g} s, altitude {states[6, -1]:.6g} m")
     return Trajectory(
         case_name=case.name,
         time_s=time,
         states=states,
         derived=derived_quantities(eom, states),
-        status="success" if result.status >= 0 else "failed",
+        status="success" if result.status >= 0 and reason != "altitude-range" else "failed",
         termination=reason,
-        message=result.message,
+        message=message,
         nfev=int(result.nfev),
         njev=int(result.njev),
         nlu=int(result.nlu),

@@ -142,6 +142,7 @@ class Trajectory:
         """One line: status, termination reason, final time and Mach."""
         if not self.time_s.size:
             return f"{self.case_name}: {self.status} ({self.message})"
-        return (f"{self.case_name}: {self.status}, stopped by {self.termination} at "
+        line = (f"{self.case_name}: {self.status}, stopped by {self.termination} at "
                 f"t = {self.final_time_s:.3f} s, Mach {self.final_mach:.3f}, "
                 f"alpha {self.derived['alpha_deg'][-1]:+.3f} deg")
+        return line if self.ok else f"{line} ({self.message})"

@@ -15,6 +15,8 @@ import pytest
 from iadsim.backends import BackendOptions
 from iadsim.sweep import Axis, SweepSpec, run_sweep
 
+KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
+
 pytest.importorskip("distributed")
 
 #: Four soft cases (milliseconds each) and three very stiff ones (~1 s each), which keep
@@ -23,8 +25,8 @@ KAPPA_HATS = (0.1, 1.0, 10.0, 100.0, 1e8, 2e8, 4e8)
 
 
 def sweep_spec():
-    return SweepSpec(case="constant-velocity", axes=(Axis("kappa_hat", KAPPA_HATS),),
-                     base={"eta_hat": 0.5, "cmq": "stable", "case.duration_s": 1.0},
+    return SweepSpec.of_preset("constant-velocity", axes=(Axis(KAPPA, KAPPA_HATS),),
+                     fixed={ETA: 0.5, "vehicle.cmq": "stable", "case.duration_s": 1.0},
                      solver=BackendOptions(solver="tsit5"), chunk_size=1)
 
 

@@ -24,6 +24,8 @@ from iadsim.backends import BackendOptions
 from iadsim.sweep import Axis, SweepSpec, run_sweep
 from iadsim.sweep import dataset as sweep_dataset
 
+KAPPA, ETA, RATE = "interface.kappa_hat", "interface.eta_hat", "case.initial.q_deg_s"
+
 SOUND_KAPPA_HATS = (0.1, 1.0, 10.0)
 #: Per output segment; the sound cases take 75, 57 and 65 steps over the whole run.
 MAX_STEPS = 80
@@ -35,11 +37,11 @@ DTMIN_S = 1e-4  # = jax_backend.FIRST_STEP_S: dt0 = max(dt0, dtmin) leaves the f
 
 
 def spec_of(kappa_hats, rates_deg_s=None, chunk_size=1, options=OPTIONS):
-    axes = (Axis("kappa_hat", tuple(kappa_hats)),)
+    axes = (Axis(KAPPA, tuple(kappa_hats)),)
     if rates_deg_s is not None:
-        axes += (Axis("initial.q_deg_s", tuple(rates_deg_s)),)
-    return SweepSpec(case="constant-velocity", axes=axes,
-                     base={"eta_hat": 0.5, "cmq": "stable", "case.duration_s": 1.0},
+        axes += (Axis(RATE, tuple(rates_deg_s)),)
+    return SweepSpec.of_preset("constant-velocity", axes=axes,
+                     fixed={ETA: 0.5, "vehicle.cmq": "stable", "case.duration_s": 1.0},
                      solver=options, chunk_size=chunk_size)
 
 
@@ -88,10 +90,10 @@ def test_max_steps_fault_is_recorded_and_the_rest_are_unchanged(reference, tmp_p
     output = tmp_path / "max_steps.nc"
     dataset, summary = run_sweep(spec, output, workers=1)
     assert summary.complete and summary.failures == 1 and summary.cases == 4
-    stiff = dataset.sel(kappa_hat=STIFF_FOR_MAX_STEPS)
+    stiff = dataset.sel({KAPPA: STIFF_FOR_MAX_STEPS})
     assert_failed(stiff, r"maximum number of solver steps")
     assert int(stiff["num_steps"]) == MAX_STEPS  # it gave up in its first segment
-    compare_cases(reference, dataset.sel(kappa_hat=list(SOUND_KAPPA_HATS)))
+    compare_cases(reference, dataset.sel({KAPPA: list(SOUND_KAPPA_HATS)}))
     # The file carries the same per-case record.
     stored = sweep_dataset.read(output)
     for name in ("status", "message", "termination", "fit_reason"):
@@ -103,11 +105,11 @@ def test_nan_in_the_dynamics_is_recorded_as_non_finite(reference):
     dataset, summary = run_sweep(spec, workers=1)
     assert summary.complete and summary.failures == len(SOUND_KAPPA_HATS)
     for kappa_hat in SOUND_KAPPA_HATS:
-        case = dataset.sel(kappa_hat=kappa_hat, initial__q_deg_s=NAN_RATE_DEG_S)
+        case = dataset.sel({KAPPA: kappa_hat, RATE: NAN_RATE_DEG_S})
         # The reason is the NaN, not the step limit it would otherwise run into.
         assert_failed(case, r"non-?finite|nan")
         assert "max_steps" not in str(case["message"].values)
-    sound = dataset.sel(initial__q_deg_s=0.0).drop_vars("initial__q_deg_s")
+    sound = dataset.sel({RATE: 0.0}).drop_vars(RATE)
     compare_cases(reference, sound)
 
 
@@ -116,9 +118,9 @@ def test_step_size_collapse_is_recorded(reference):
     spec = spec_of(SOUND_KAPPA_HATS + (STIFF_FOR_DTMIN,), options=options)
     dataset, summary = run_sweep(spec, workers=1)
     assert summary.complete and summary.failures == 1
-    assert_failed(dataset.sel(kappa_hat=STIFF_FOR_DTMIN), r"minimum step size")
+    assert_failed(dataset.sel({KAPPA: STIFF_FOR_DTMIN}), r"minimum step size")
     # Another compiled program (the controller changed): same steps, last-bit differences.
-    compare_cases(reference, dataset.sel(kappa_hat=list(SOUND_KAPPA_HATS)), exact=False)
+    compare_cases(reference, dataset.sel({KAPPA: list(SOUND_KAPPA_HATS)}), exact=False)
 
 
 def test_nan_case_gives_up_at_the_minimum_step_not_the_step_limit():
@@ -127,7 +129,7 @@ def test_nan_case_gives_up_at_the_minimum_step_not_the_step_limit():
     options = BackendOptions(solver="tsit5")
     spec = spec_of((1.0,), rates_deg_s=(0.0, NAN_RATE_DEG_S), chunk_size=2, options=options)
     dataset, summary = run_sweep(spec, workers=1)
-    case = dataset.sel(kappa_hat=1.0, initial__q_deg_s=NAN_RATE_DEG_S)
+    case = dataset.sel({KAPPA: 1.0, RATE: NAN_RATE_DEG_S})
     assert_failed(case, r"non-?finite|nan")
     # dt0 = 1e-4 s shrinks by the controller's factor 0.2 per rejection below 1e-10 s
     assert int(case["num_steps"]) <= 20
@@ -140,8 +142,8 @@ def test_faulted_cases_do_not_disturb_their_batch(reference):
     spec = spec_of(SOUND_KAPPA_HATS, rates_deg_s=(0.0, NAN_RATE_DEG_S), chunk_size=4)
     dataset, summary = run_sweep(spec, workers=1)
     assert summary.complete and summary.chunks == 2 and summary.failures == 3
-    failed = dataset.sel(initial__q_deg_s=NAN_RATE_DEG_S)
+    failed = dataset.sel({RATE: NAN_RATE_DEG_S})
     assert set(failed["status"].values) == {"failed"}
-    sound = dataset.sel(initial__q_deg_s=0.0).drop_vars("initial__q_deg_s")
+    sound = dataset.sel({RATE: 0.0}).drop_vars(RATE)
     # Batch size 4 is another compiled program than batch size 1.
     compare_cases(reference, sound, exact=False)

@@ -26,12 +26,14 @@ from iadsim.sweep import Axis, SweepSpec, run_sweep
 from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep.spec import from_dict, from_json
 
+KAPPA, ETA, RATE = "interface.kappa_hat", "interface.eta_hat", "case.initial.q_deg_s"
+
 
 def sweep_spec():
-    return SweepSpec(
-        case="constant-velocity",
-        axes=(Axis("kappa_hat", (0.1, 1.0, 10.0)), Axis("initial.q_deg_s", (0.0, 20.0, 40.0))),
-        base={"cmq": "stable", "eta_hat": 0.5, "case.duration_s": 1.0,
+    return SweepSpec.of_preset(
+        "constant-velocity",
+        axes=(Axis(KAPPA, (0.1, 1.0, 10.0)), Axis(RATE, (0.0, 20.0, 40.0))),
+        fixed={"vehicle.cmq": "stable", ETA: 0.5, "case.duration_s": 1.0,
               "case.max_abs_alpha_deg": 6.0},
         solver=BackendOptions(solver="tsit5"), chunk_size=2)
 
@@ -73,17 +75,18 @@ def test_the_file_records_spec_version_and_solver_settings(serial):
     assert attrs["spec_hash"] == spec.content_hash()
     assert from_json(attrs["spec_json"]) == spec
     assert from_dict(tomllib.loads(attrs["spec_toml"])) == spec
-    recorded_solver = json.loads(attrs["spec_json"])["solver"]
-    assert recorded_solver == {**dataclasses.asdict(spec.solver), "chunk_size": spec.chunk_size}
+    recorded = json.loads(attrs["spec_json"])["sweep"]
+    assert recorded["solver"] == dataclasses.asdict(spec.solver)
+    assert recorded["chunk_size"] == spec.chunk_size
     import diffrax
     import jax
 
     assert f"JAX {jax.__version__}" in attrs["source"]
     assert f"diffrax {diffrax.__version__}" in attrs["source"]
     base = json.loads(attrs["base_config_json"])
-    assert base["case"]["max_abs_alpha_deg"] == 6.0 and base["eta_hat"] == 0.5
-    assert base["vehicle"]["aeroshell"]["mass_kg"] > 0
-    assert base["environment"]["gravity_m_s2"] is not None
+    assert base["config"]["case"]["max_abs_alpha_deg"] == 6.0 and base["eta_hat"] == 0.5
+    assert base["config"]["vehicle"]["aeroshell"]["mass_kg"] > 0
+    assert base["config"]["environment"]["gravity_m_s2"] is not None
 
 
 def test_rerun_from_the_file_alone_reproduces_it(serial, tmp_path, capsys):
@@ -116,7 +119,7 @@ def test_rerun_refuses_a_spec_that_does_not_match_its_hash(serial, tmp_path, cap
     _, dataset, _ = serial
     tampered = dataset.copy()
     spec = json.loads(tampered.attrs["spec_json"])
-    spec["base"]["eta_hat"] = 0.6
+    spec["interface"]["eta_hat"] = 0.6
     tampered.attrs = {**tampered.attrs, "spec_json": json.dumps(spec)}
     recorded = tmp_path / "tampered.nc"
     sweep_dataset.write_netcdf(tampered, recorded)

@@ -13,16 +13,19 @@ from iadsim.sweep.run import run_sweep
 from iadsim.sweep.spec import Axis, SweepSpec, from_json
 from iadsim.sweep.store import ChunkStore
 
+KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
+
 pytest.importorskip("iadsim.backends.jax_backend")
 
 
 def small_spec(**changes):
     """3 x 3 constant-velocity cases, 1 s long, all soft: 5 chunks of 2."""
-    settings = dict(case="constant-velocity",
-                    axes=(Axis.log("kappa_hat", 0.01, 1.0, 3), Axis("eta_hat", (0.5, 1.0, 2.0))),
-                    base={"cmq": "stable", "case.duration_s": 1.0}, chunk_size=2)
+    settings = dict(
+                    axes=(Axis.log(KAPPA, 0.01, 1.0, 3), Axis(ETA, (0.5, 1.0, 2.0))),
+                    fixed={"vehicle.cmq": "stable", "case.duration_s": 1.0},
+                    chunk_size=2)
     settings.update(changes)
-    return SweepSpec(**settings)
+    return SweepSpec.of_preset("constant-velocity", **settings)
 
 
 @pytest.fixture(scope="module")
@@ -36,24 +39,24 @@ def reference(tmp_path_factory):
 def test_dataset_has_named_dimensions_units_and_the_config(reference):
     path, dataset, summary = reference
     assert summary.complete and summary.cases == 9 and summary.failures == 0
-    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 3}
+    assert dataset.sizes == {KAPPA: 3, ETA: 3}
     for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "r2", "fit_accepted",
                  "linear_decay_per_s", "regime", "final_time_s", "termination", "status"):
-        assert dataset[name].dims == ("kappa_hat", "eta_hat")
+        assert dataset[name].dims == (KAPPA, ETA)
         assert dataset[name].attrs["long_name"]
     assert dataset["b1_per_s"].attrs["units"] == "1/s"
-    assert dataset["kappa_nm_per_rad"].attrs["units"] == "N m/rad"
-    assert dataset["eta_nms_per_rad"].dims == ("kappa_hat", "eta_hat")
+    assert dataset["interface.kappa_nm_per_rad"].attrs["units"] == "N m/rad"
+    assert dataset["interface.eta_nms_per_rad"].dims == (KAPPA, ETA)
     assert from_json(dataset.attrs["spec_json"]) == small_spec()
     base = json.loads(dataset.attrs["base_config_json"])
-    assert base["vehicle"]["aeroshell"]["mass_kg"] == 2648.0
+    assert base["config"]["vehicle"]["aeroshell"]["mass_kg"] == 2648.0
     assert dataset.attrs["iadsim_version"]
     # Physics, not just shapes: 1 s of a stable case runs to its duration, and kappa
     # scales with kappa_hat (eq 25).
     assert np.all(dataset["termination"] == "duration")
     np.testing.assert_allclose(dataset["final_time_s"], 1.0, rtol=0, atol=1e-12)
-    kappa = dataset["kappa_nm_per_rad"].isel(eta_hat=0).values
-    np.testing.assert_allclose(kappa / kappa[0], dataset["kappa_hat"] / 0.01, rtol=1e-13)
+    kappa = dataset["interface.kappa_nm_per_rad"].isel({ETA: 0}).values
+    np.testing.assert_allclose(kappa / kappa[0], dataset[KAPPA] / 0.01, rtol=1e-13)
     # The file holds the same thing.
     xr.testing.assert_identical(sweep_dataset.read(path), dataset)
 
@@ -92,14 +95,14 @@ def test_local_processes_give_the_serial_result(tmp_path, reference):
 
 
 def test_list_dimension_and_other_parameters(tmp_path):
-    spec = SweepSpec(case="free-flight", base={"cmq": "neutral", "case.duration_s": 0.5,
-                                               "eta_hat": 1.0},
-                     points=(Axis("kappa_hat", (0.1, 1.0)), Axis("initial.alpha_deg", (2.0, 6.0))),
+    spec = SweepSpec.of_preset("free-flight",
+                               fixed={"vehicle.cmq": "neutral", "case.duration_s": 0.5, ETA: 1.0},
+                     points=(Axis(KAPPA, (0.1, 1.0)), Axis("case.initial.alpha_deg", (2.0, 6.0))),
                      chunk_size=4, fit=False)
     dataset, _ = run_sweep(spec, workers=1)
     assert dataset.sizes == {"point": 2}
-    assert dataset["initial__alpha_deg"].dims == ("point",)
-    assert dataset["initial__alpha_deg"].attrs["units"] == "deg"
+    assert dataset["case.initial.alpha_deg"].dims == ("point",)
+    assert dataset["case.initial.alpha_deg"].attrs["units"] == "deg"
     # A 0.5 s free flight starts at the given alpha and moves away from it.
     assert np.all(dataset["termination"] == "duration")
     assert np.all(np.isnan(dataset["b1_per_s"]))  # fits off
@@ -107,8 +110,9 @@ def test_list_dimension_and_other_parameters(tmp_path):
 
 
 def test_linear_only_map(tmp_path):
-    spec = SweepSpec(case="constant-velocity", base={"cmq": "stable"}, linear_only=True,
-                     axes=(Axis.log("kappa_hat", 1e-3, 1e3, 5), Axis.log("eta_hat", 0.05, 5.0, 4)))
+    spec = SweepSpec.of_preset("constant-velocity", fixed={"vehicle.cmq": "stable"},
+                               linear_only=True,
+                     axes=(Axis.log(KAPPA, 1e-3, 1e3, 5), Axis.log(ETA, 0.05, 5.0, 4)))
     dataset, summary = run_sweep(spec, tmp_path / "lin.nc")
     assert summary.complete and dataset["mode_decay_per_s"].dims[-1] == "mode"
     # Stable C_mQ: every oscillatory mode of the trim decays.
@@ -120,7 +124,7 @@ def test_linear_only_map(tmp_path):
     rigid = presets.paper_scenario("constant-velocity", 1.0, 1.0, "stable", rigid=True)
     (pitch,) = [m for m in linear_modes(rigid.vehicle, rigid.environment, rigid.case)
                 if m.oscillatory]
-    stiff = dataset["linear_omega_rad_s"].sel(kappa_hat=1e3).values
+    stiff = dataset["linear_omega_rad_s"].sel({KAPPA: 1e3}).values
     np.testing.assert_allclose(stiff, pitch.omega_rad_s, rtol=0.01)
 
 
@@ -139,10 +143,10 @@ def test_cli_writes_netcdf_and_csv_with_a_summary(tmp_path, capsys):
     assert "6 cases (6 computed), 0 failed, wall time" in captured.out
     assert "case" in captured.err  # the progress bar counts cases
     dataset = sweep_dataset.read(out)
-    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2}
+    assert dataset.sizes == {KAPPA: 3, ETA: 2}
     frame = __import__("pandas").read_csv(out.with_suffix(".csv"))
-    assert len(frame) == 6 and {"kappa_hat", "eta_hat", "b_long_per_s",
-                                "kappa_nm_per_rad"} <= set(frame.columns)
+    assert len(frame) == 6 and {KAPPA, ETA, "b_long_per_s",
+                                "interface.kappa_nm_per_rad"} <= set(frame.columns)
     np.testing.assert_allclose(np.sort(frame["b_long_per_s"]),
                                np.sort(dataset["b_long_per_s"].values.ravel()))
     assert main([*ARGS, "-o", str(out), "--no-progress"]) == 0
@@ -150,8 +154,8 @@ def test_cli_writes_netcdf_and_csv_with_a_summary(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("extra", "field"), [
-    (["--kappa-hat", "1:0.1:3"], "kappa_hat.lo"),
-    (["--set", "aeroshell.mas_kg=3"], "base"),
+    (["--kappa-hat", "1:0.1:3"], "interface.kappa_hat.lo"),
+    (["--set", "vehicle.aeroshell.mas_kg=3"], "--set"),
     (["--rtol", "2"], "solver.rtol"),
 ])
 def test_cli_bad_input_is_one_line_and_exit_2(tmp_path, capsys, extra, field):
@@ -170,10 +174,10 @@ def test_overdamped_pitch_is_not_fitted_and_reports_its_slowest_root():
     from iadsim.analysis.modes import linear_modes
 
     kappa_hat = 10.0 ** (-3.0 + 6.0 * 8 / 31)
-    spec = SweepSpec(case="constant-velocity", base={"cmq": "neutral", "eta_hat": 5.0},
-                     axes=(Axis("kappa_hat", (kappa_hat,)),), chunk_size=1)
+    spec = SweepSpec.of_preset("constant-velocity", fixed={"vehicle.cmq": "neutral", ETA: 5.0},
+                     axes=(Axis(KAPPA, (kappa_hat,)),), chunk_size=1)
     dataset, _ = run_sweep(spec, workers=1)
-    case = dataset.isel(kappa_hat=0)
+    case = dataset.isel({KAPPA: 0})
     assert not bool(case["fit_accepted"]) and "half a cycle" in str(case["fit_reason"].values)
     scenario = presets.paper_scenario("constant-velocity", kappa_hat, 5.0, "neutral")
     pitch = [m for m in linear_modes(scenario.vehicle, scenario.environment, scenario.case)

@@ -7,14 +7,16 @@ import xarray as xr
 from iadsim.sweep.run import run_sweep
 from iadsim.sweep.spec import Axis, SweepSpec
 
+KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
+
 pytest.importorskip("iadsim.backends.jax_backend")
 distributed = pytest.importorskip("distributed")
 
 
 def spec():
-    return SweepSpec(case="constant-velocity",
-                     axes=(Axis.log("kappa_hat", 0.01, 1.0, 3), Axis("eta_hat", (0.5, 2.0))),
-                     base={"cmq": "unstable", "case.duration_s": 1.0}, chunk_size=2)
+    return SweepSpec.of_preset("constant-velocity",
+                     axes=(Axis.log(KAPPA, 0.01, 1.0, 3), Axis(ETA, (0.5, 2.0))),
+                     fixed={"vehicle.cmq": "unstable", "case.duration_s": 1.0}, chunk_size=2)
 
 
 def test_local_cluster_matches_serial(tmp_path):
@@ -34,7 +36,7 @@ def test_local_cluster_matches_serial(tmp_path):
 def test_local_cluster_option_starts_and_stops_its_own_cluster(tmp_path):
     dataset, summary = run_sweep(spec(), tmp_path / "own.nc", cluster_workers=2)
     assert summary.runner == "dask" and summary.complete and summary.failures == 0
-    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2}
+    assert dataset.sizes == {KAPPA: 3, ETA: 2}
 
 
 @pytest.mark.parametrize("address, cause", [("no port here", "ValueError"),

@@ -1,52 +1,52 @@
-"""The sweep spec: axes, validation, TOML and CLI forms, identity, case construction."""
+"""The sweep spec: a run configuration plus axes over its paths; validation, TOML and CLI
+forms, identity, and the cases it builds."""
 
 import math
 import subprocess
 import sys
 import textwrap
+import tomllib
 
 import numpy as np
 import pytest
 
-from iadsim import nondim, presets
+from iadsim import config, nondim, paths, presets
 from iadsim.errors import InputError
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import spec as sweep_spec
 from iadsim.sweep.spec import Axis, SweepSpec
 
+KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
+
 
 def hats_spec(**changes):
-    settings = dict(case="free-flight",
-                    axes=(Axis.log("kappa_hat", 1e-3, 1e3, 4), Axis.linear("eta_hat", 0.5, 2.0, 3)),
-                    base={"cmq": "stable"})
+    settings = dict(axes=(Axis.log(KAPPA, 1e-3, 1e3, 4), Axis.linear(ETA, 0.5, 2.0, 3)))
     settings.update(changes)
-    return SweepSpec(**settings)
+    fixed = settings.pop("fixed", {"vehicle.cmq": "stable"})
+    return SweepSpec.of_preset(settings.pop("case", "free-flight"), fixed, **settings)
 
 
 # ----------------------------------------------------------------------------- axes
 
 
 def test_log_axis_hits_both_ends_exactly_and_is_geometric():
-    axis = Axis.log("kappa_hat", 1e-3, 1e3, 7)
+    axis = Axis.log(KAPPA, 1e-3, 1e3, 7)
     assert axis.values[0] == 1e-3 and axis.values[-1] == 1e3
-    ratios = np.diff(np.log10(axis.values))
-    np.testing.assert_allclose(ratios, 1.0, rtol=1e-12)
+    np.testing.assert_allclose(np.diff(np.log10(axis.values)), 1.0, rtol=1e-12)
     assert axis.scale == "log"
 
 
 def test_linear_axis_is_evenly_spaced():
-    axis = Axis.linear("initial.alpha_deg", 1.0, 10.0, 4)
-    assert axis.values == (1.0, 4.0, 7.0, 10.0)
+    assert Axis.linear("case.initial.alpha_deg", 1.0, 10.0, 4).values == (1.0, 4.0, 7.0, 10.0)
 
 
 @pytest.mark.parametrize(("make", "field", "rule_word"), [
-    (lambda: Axis.linear("eta_hat", 2.0, 1.0, 3), "eta_hat.lo", "<="),
-    (lambda: Axis.linear("eta_hat", 1.0, 2.0, 0), "eta_hat.n", ">= 1"),
-    (lambda: Axis.log("kappa_hat", 0.0, 1.0, 3), "kappa_hat.lo", "log"),
-    (lambda: Axis.log("kappa_hat", -1.0, 1.0, 3), "kappa_hat.lo", "log"),
-    (lambda: Axis("eta_hat", ()), "eta_hat.values", "empty"),
-    (lambda: Axis("cmq", ("stable", "wobbly")), "cmq.values", "one of"),
-    (lambda: Axis("eta_hat", (1.0, float("nan"))), "eta_hat.values", "finite"),
+    (lambda: Axis.linear(ETA, 2.0, 1.0, 3), f"{ETA}.lo", "<="),
+    (lambda: Axis.linear(ETA, 1.0, 2.0, 0), f"{ETA}.n", ">= 1"),
+    (lambda: Axis.log(KAPPA, 0.0, 1.0, 3), f"{KAPPA}.lo", "log"),
+    (lambda: Axis(ETA, ()), f"{ETA}.values", "empty"),
+    (lambda: Axis(ETA, (1.0, float("nan"))), f"{ETA}.values", "finite"),
+    (lambda: Axis(ETA, (1.0, "two")), f"{ETA}.values", "all numbers"),
 ])
 def test_bad_axes_name_the_field_and_the_rule(make, field, rule_word):
     with pytest.raises(InputError) as error:
@@ -55,38 +55,42 @@ def test_bad_axes_name_the_field_and_the_rule(make, field, rule_word):
     assert rule_word in error.value.rule
 
 
-def test_unknown_parameter_is_rejected_with_a_suggestion():
+def test_unknown_path_is_refused_with_the_closest_valid_paths():
     with pytest.raises(InputError) as error:
-        hats_spec(axes=(Axis("aeroshell.mass_kgg", (1.0, 2.0)),),
-                  base={"cmq": "stable", "kappa_hat": 1.0, "eta_hat": 1.0})
-    assert error.value.value == "aeroshell.mass_kgg"
-    assert "aeroshell.mass_kg" in str(error.value)
+        hats_spec(axes=(Axis("vehicle.aeroshell.mass_kgg", (1.0, 2.0)),),
+                  fixed={KAPPA: 1.0, ETA: 1.0})
+    assert error.value.value == "vehicle.aeroshell.mass_kgg"
+    assert "vehicle.aeroshell.mass_kg" in str(error.value)
+    with pytest.raises(InputError) as error:  # the old, short names are not paths
+        hats_spec(axes=(Axis("kappa_hat", (1.0, 2.0)),), fixed={ETA: 1.0})
+    assert "interface.kappa_hat" in str(error.value)
 
 
-def test_atmosphere_parameters_follow_the_case():
-    paths_cv = sweep_spec.parameter_paths("constant-velocity")
-    paths_ff = sweep_spec.parameter_paths("free-flight")
-    assert "environment.density_kg_m3" in paths_cv
-    assert "environment.density_kg_m3" not in paths_ff
-    assert "environment.surface_density_kg_m3" in paths_ff
+def test_categorical_axes_take_names_only():
+    with pytest.raises(InputError) as error:
+        hats_spec(axes=(Axis("vehicle.cmq", (1.0, 2.0)),), fixed={KAPPA: 1.0, ETA: 1.0})
+    assert error.value.field == "vehicle.cmq.values"
+    with pytest.raises(InputError) as error:
+        hats_spec(axes=(Axis("environment.preset", ("mars", "venus")),),
+                  fixed={KAPPA: 1.0, ETA: 1.0})
+    assert error.value.field == "environment.preset.values"
 
 
-@pytest.mark.parametrize(("base", "field"), [
-    ({"cmq": "stable", "kappa_hat": 1.0}, "interface"),  # eta missing
-    ({"cmq": "stable", "kappa_hat": 1.0, "eta_hat": 1.0,
-      "interface.eta_nms_per_rad": 3.0}, "interface"),  # hats and dimensional mixed
-    ({"kappa_hat": 1.0, "eta_hat": 1.0}, "cmq"),  # no C_mQ setting
+def test_atmosphere_paths_follow_the_configuration():
+    cv = hats_spec(case="constant-velocity").known_paths
+    ff = hats_spec().known_paths
+    assert "environment.density_kg_m3" in cv and "environment.density_kg_m3" not in ff
+    assert "environment.scale_height_m" in ff
+
+
+@pytest.mark.parametrize("fixed", [
+    {"vehicle.cmq": "stable", KAPPA: 1.0},  # eta missing
+    {KAPPA: 1.0, ETA: 1.0, "interface.eta_nms_per_rad": 3.0},  # hats and dimensional mixed
 ])
-def test_incomplete_or_mixed_interface_and_missing_cmq(base, field):
+def test_incomplete_or_mixed_interface_is_refused(fixed):
     with pytest.raises(InputError) as error:
-        SweepSpec(case="constant-velocity", base=base)
-    assert error.value.field == field
-
-
-def test_a_parameter_cannot_be_fixed_and_swept():
-    with pytest.raises(InputError) as error:
-        hats_spec(base={"cmq": "stable", "eta_hat": 1.0})
-    assert error.value.field == "base.eta_hat"
+        SweepSpec.of_preset("constant-velocity", fixed)
+    assert error.value.field == "interface"
 
 
 # ----------------------------------------------------------------------------- grid
@@ -94,55 +98,57 @@ def test_a_parameter_cannot_be_fixed_and_swept():
 
 def test_grid_is_c_ordered_over_the_axes():
     spec = hats_spec()
-    assert spec.dims == ("kappa_hat", "eta_hat") and spec.shape == (4, 3) and spec.size == 12
+    assert spec.dims == (KAPPA, ETA) and spec.shape == (4, 3) and spec.size == 12
     values = spec.values_at(np.arange(spec.size))
-    assert values["kappa_hat"][:3].tolist() == [1e-3] * 3
-    assert values["eta_hat"][:3].tolist() == [0.5, 1.25, 2.0]
+    assert values[KAPPA][:3].tolist() == [1e-3] * 3
+    assert values[ETA][:3].tolist() == [0.5, 1.25, 2.0]
 
 
 def test_points_form_one_list_dimension():
-    spec = SweepSpec(case="constant-velocity",
-                     points=(Axis("kappa_hat", (0.1, 1.0, 10.0)), Axis("eta_hat", (0.5, 1.0, 2.0))),
-                     axes=(Axis("cmq", ("stable", "unstable")),))
-    assert spec.dims == ("point", "cmq") and spec.shape == (3, 2)
+    spec = SweepSpec.of_preset("constant-velocity",
+                               points=(Axis(KAPPA, (0.1, 1.0, 10.0)), Axis(ETA, (0.5, 1.0, 2.0))),
+                               axes=(Axis("vehicle.cmq", ("stable", "unstable")),))
+    assert spec.dims == ("point", "vehicle.cmq") and spec.shape == (3, 2)
     values = spec.values_at([0, 1, 2, 3])
-    assert values["kappa_hat"].tolist() == [0.1, 0.1, 1.0, 1.0]
-    assert values["cmq"].tolist() == ["stable", "unstable", "stable", "unstable"]
+    assert values[KAPPA].tolist() == [0.1, 0.1, 1.0, 1.0]
+    assert values["vehicle.cmq"].tolist() == ["stable", "unstable", "stable", "unstable"]
     with pytest.raises(InputError):
-        SweepSpec(case="constant-velocity", base={"cmq": "stable"},
-                  points=(Axis("kappa_hat", (0.1, 1.0)), Axis("eta_hat", (0.5,))))
+        SweepSpec.of_preset("constant-velocity",
+                            points=(Axis(KAPPA, (0.1, 1.0)), Axis(ETA, (0.5,))))
 
 
 # ----------------------------------------------------------------------------- TOML
 
 
 TOML = textwrap.dedent("""
-    case = "free-flight"
-
-    [base]
+    [case]
+    preset = "free-flight"
+    [case.initial]
+    alpha_deg = 4.0
+    [vehicle]
+    preset = "paper"
     cmq = "stable"
-    "initial.alpha_deg" = 4.0
-    [base.aeroshell]
+    [vehicle.aeroshell]
     mass_kg = 2500.0
 
-    [[axis]]
-    name = "kappa_hat"
+    [sweep]
+    chunk_size = 16
+    [[sweep.axis]]
+    path = "interface.kappa_hat"
     lo = 1e-3
     hi = 1e3
     n = 4
     log = true
-
-    [axes.eta_hat]
+    [[sweep.axis]]
+    path = "interface.eta_hat"
     values = [0.05, 0.5, 5.0]
-
-    [axes."iad.x_cm_m"]
+    [[sweep.axis]]
+    path = "vehicle.iad.x_cm_m"
     lo = -2.8
     hi = -2.6
     n = 2
-
-    [solver]
+    [sweep.solver]
     rtol = 1e-7
-    chunk_size = 16
 """)
 
 
@@ -150,38 +156,42 @@ def test_toml_forms_parse_and_round_trip(tmp_path):
     path = tmp_path / "sweep.toml"
     path.write_text(TOML)
     spec = sweep_spec.load(path)
-    assert [axis.name for axis in spec.axes] == ["kappa_hat", "eta_hat", "iad.x_cm_m"]
-    assert spec.base_dict == {"cmq": "stable", "initial.alpha_deg": 4.0,
-                              "aeroshell.mass_kg": 2500.0}
+    assert [axis.path for axis in spec.axes] == [KAPPA, ETA, "vehicle.iad.x_cm_m"]
+    assert spec.tables["vehicle"]["aeroshell"] == {"mass_kg": 2500.0}
     assert spec.solver.rtol == 1e-7 and spec.chunk_size == 16
-    assert spec.dims == ("kappa_hat", "eta_hat", "iad__x_cm_m")
-    again = sweep_spec.from_dict(__import__("tomllib").loads(spec.to_toml()))
+    assert spec.dims == (KAPPA, ETA, "vehicle.iad.x_cm_m")
+    again = sweep_spec.from_dict(tomllib.loads(spec.to_toml()))
     assert again == spec and again.content_hash() == spec.content_hash()
     assert sweep_spec.from_json(spec.to_json()) == spec
+
+
+def test_a_spec_file_is_a_run_configuration_that_simulate_reads(tmp_path):
+    path = tmp_path / "sweep.toml"
+    path.write_text(TOML + "[interface]\nkappa_hat = 3.0\neta_hat = 2.0\n")
+    run = config.load(path)  # the [sweep] table is the sweep's; the rest is the run
+    assert run.vehicle.aeroshell.mass_kg == 2500.0 and run.case.initial.alpha_deg == 4.0
 
 
 def test_hash_changes_with_any_value():
     spec = hats_spec()
     assert hats_spec().content_hash() == spec.content_hash()
     assert hats_spec(chunk_size=8).content_hash() != spec.content_hash()
-    moved = hats_spec(axes=(Axis.log("kappa_hat", 1e-3, 1e2, 4), spec.axes[1]))
+    moved = hats_spec(axes=(Axis.log(KAPPA, 1e-3, 1e2, 4), spec.axes[1]))
     assert moved.content_hash() != spec.content_hash()
 
 
-@pytest.mark.parametrize(("text", "field"), [
-    ('case = "free-flight"\n[base]\ncmq = "stable"\neta_hat = 1.0\n'
-     '[[axis]]\nname = "kappa_hat"\nlo = 1\nhi = 2\nn = 0', "kappa_hat.n"),
-    ('case = "free-flight"\n[base]\ncmq = "stable"\neta_hat = 1.0\n'
-     '[axes.kappa_hat]\nlo = 1\nhi = 2\nn = 2\nstep = 3', "axes.kappa_hat.step"),
-    ('case = "free-flight"\n[base]\ncmq = "stable"\neta_hat = 1.0\nkappa_hat = 1.0\n'
-     '[solver]\nrtoll = 1e-6', "solver.rtoll"),
-    ('case = "free-flight"\n[base]\ncmq = "stable"\neta_hat = 1.0\nkappa_hat = 1.0\n'
-     '[solver]\nrtol = 1.0', "solver.rtol"),
-    ('case = "moon"\n', "case"),
+@pytest.mark.parametrize(("sweep", "field"), [
+    ('[[sweep.axis]]\npath = "interface.kappa_hat"\nlo = 1\nhi = 2\nn = 0', f"{KAPPA}.n"),
+    ('[[sweep.axis]]\npath = "interface.kappa_hat"\nlo = 1\nhi = 2\nn = 2\nstep = 3',
+     "sweep.axis[0].step"),
+    ('[sweep.solver]\nrtoll = 1e-6', "sweep.solver.rtoll"),
+    ('[sweep.solver]\nrtol = 1.0', "sweep.solver.rtol"),
+    ('[sweep]\nchunks = 3', "sweep.chunks"),
 ])
-def test_toml_errors_name_the_field(text, field):
+def test_toml_errors_name_the_field(sweep, field):
+    text = '[interface]\nkappa_hat = 1.0\neta_hat = 1.0\n' + sweep
     with pytest.raises(InputError) as error:
-        sweep_spec.from_dict(__import__("tomllib").loads(text))
+        sweep_spec.from_dict(tomllib.loads(text))
     assert error.value.field == field
 
 
@@ -190,8 +200,8 @@ def test_toml_errors_name_the_field(text, field):
 
 @pytest.mark.parametrize("case", presets.CASES)
 def test_interface_from_hats_is_bit_identical_to_nondim(case):
-    spec = SweepSpec(case=case, base={"cmq": "neutral"},
-                     axes=(Axis.log("kappa_hat", 1e-3, 1e3, 5), Axis.log("eta_hat", 0.05, 5, 3)))
+    spec = SweepSpec.of_preset(case, axes=(Axis.log(KAPPA, 1e-3, 1e3, 5),
+                                           Axis.log(ETA, 0.05, 5, 3)))
     (group,) = sweep_cases.groups(spec)
     environment = presets.environment(presets.case_environment(case))
     q0, mach0 = presets.initial_flight_condition(environment, presets.case(case))
@@ -202,10 +212,11 @@ def test_interface_from_hats_is_bit_identical_to_nondim(case):
 
 
 def test_overrides_reach_the_objects_and_group_the_cases():
-    spec = SweepSpec(case="constant-velocity",
-                     base={"cmq": "unstable", "eta_hat": 1.0, "environment.density_kg_m3": 3e-3},
-                     axes=(Axis("aeroshell.inertia_kg_m2", (2000.0, 3000.0)),
-                           Axis("kappa_hat", (0.1, 1.0, 10.0))))
+    spec = SweepSpec.of_preset(
+        "constant-velocity", {"vehicle.cmq": "unstable", ETA: 1.0,
+                              "environment.density_kg_m3": 3e-3},
+        axes=(Axis("vehicle.aeroshell.inertia_kg_m2", (2000.0, 3000.0)),
+              Axis(KAPPA, (0.1, 1.0, 10.0))))
     found = sweep_cases.groups(spec)
     assert [g.indices.tolist() for g in found] == [[0, 1, 2], [3, 4, 5]]
     assert [g.vehicle.aeroshell.inertia_kg_m2 for g in found] == [2000.0, 3000.0]
@@ -216,10 +227,22 @@ def test_overrides_reach_the_objects_and_group_the_cases():
     assert np.all(found[0].eta_nms_per_rad < found[1].eta_nms_per_rad)
 
 
+def test_a_sweep_point_is_the_configuration_simulate_builds():
+    spec = SweepSpec.of_preset("free-flight", {"vehicle.cmq": "stable", ETA: 2.0},
+                               axes=(Axis("case.initial.alpha_deg", (2.0, 7.0)),
+                                     Axis(KAPPA, (0.5, 5.0))))
+    group = sweep_cases.groups(spec, [3])[0]
+    run = config.from_dict({"case": {"preset": "free-flight", "initial": {"alpha_deg": 7.0}},
+                            "vehicle": {"preset": "paper", "cmq": "stable"},
+                            "interface": {"kappa_hat": 5.0, "eta_hat": 2.0}})
+    assert group.vehicle_at(0) == run.vehicle
+    assert group.case == run.case and group.environment == run.environment
+
+
 def test_dimensional_interface_gives_the_hats_back():
-    spec = SweepSpec(case="free-flight", base={"cmq": "stable"},
-                     axes=(Axis("interface.kappa_nm_per_rad", (1e4, 1e6)),
-                           Axis("interface.eta_nms_per_rad", (0.0, 1e3))))
+    spec = SweepSpec.of_preset("free-flight",
+                               axes=(Axis("interface.kappa_nm_per_rad", (1e4, 1e6)),
+                                     Axis("interface.eta_nms_per_rad", (0.0, 1e3))))
     (group,) = sweep_cases.groups(spec)
     for i in range(spec.size):
         vehicle = group.vehicle_at(i)
@@ -229,13 +252,65 @@ def test_dimensional_interface_gives_the_hats_back():
         assert math.isclose(group.eta_hat[i], e_hat, rel_tol=1e-14, abs_tol=0.0)
 
 
-def test_invalid_override_names_the_path():
-    spec = SweepSpec(case="constant-velocity", base={"cmq": "stable", "kappa_hat": 1.0,
-                                                     "eta_hat": 1.0},
-                     axes=(Axis("aeroshell.mass_kg", (100.0, -5.0)),))
+def test_invalid_value_on_an_axis_names_the_path():
+    spec = SweepSpec.of_preset("constant-velocity", {KAPPA: 1.0, ETA: 1.0},
+                               axes=(Axis("vehicle.aeroshell.mass_kg", (100.0, -5.0)),))
     with pytest.raises(InputError) as error:
         sweep_cases.groups(spec)
-    assert error.value.field == "aeroshell.mass_kg"
+    assert error.value.field == "vehicle.aeroshell.mass_kg"
+
+
+# ------------------------------------------------------------ every path the docs list
+
+
+DOCUMENTED_PATHS = {  # docs/sweeps.md, "Paths": path -> a second value to sweep to
+    "interface.kappa_hat": 2.0, "interface.eta_hat": 3.0,
+    "vehicle.aeroshell.mass_kg": 2500.0, "vehicle.aeroshell.inertia_kg_m2": 2500.0,
+    "vehicle.aeroshell.x_cm_m": -0.5, "vehicle.aeroshell.z_cm_m": 0.01,
+    "vehicle.iad.mass_kg": 35.0, "vehicle.iad.inertia_kg_m2": 320.0,
+    "vehicle.iad.x_cm_m": -2.7, "vehicle.aeroshell.aero.cm_alpha_per_rad": -0.25,
+    "vehicle.iad.aero.cn_alpha_per_rad": 0.8, "vehicle.aeroshell.aero.ca_max": 1.5,
+    "vehicle.iad.aero.cmq_per_rad": -0.4, "vehicle.cmq": "unstable",
+    "case.initial.alpha_deg": 3.0, "case.initial.mach": 4.8,
+    "case.initial.altitude_m": 21000.0, "case.initial.q_deg_s": 1.0,
+    "case.stop_mach": 2.6, "case.max_abs_alpha_deg": 25.0,
+    "environment.scale_height_m": 10000.0, "environment.surface_density_kg_m3": 0.02,
+    "environment.gravity_m_s2": 3.7, "environment.gamma": 1.3,
+    "environment.preset": "earth",
+}
+
+
+@pytest.mark.parametrize("path", sorted(DOCUMENTED_PATHS))
+def test_every_documented_path_can_be_swept_and_reaches_the_objects(path):
+    first = paths.leaves(paths.explicit_tables({"case": {"preset": "free-flight"}})).get(
+        path, "mars" if path == "environment.preset" else 1.0)
+    values = (first, DOCUMENTED_PATHS[path])
+    fixed = {} if path in (KAPPA, ETA) else {KAPPA: 1.0, ETA: 1.0}
+    if path == KAPPA:
+        fixed = {ETA: 1.0}
+    elif path == ETA:
+        fixed = {KAPPA: 1.0}
+    if path == "environment.preset":
+        fixed["case.initial.altitude_m"] = 30000.0  # inside both atmospheres
+    spec = SweepSpec.of_preset("free-flight", fixed, axes=(Axis(path, values),))
+    found = sweep_cases.groups(spec)
+    sources = [paths.leaves(paths.explicit_tables(g.run.source)) for g in found]
+    if path in (KAPPA, ETA):
+        assert len(found) == 1
+        assert getattr(found[0], path.split(".")[1]).tolist() == list(values)
+    elif path == "environment.preset":
+        assert [type(g.environment.atmosphere).__name__ for g in found] == \
+            ["ExponentialAtmosphere", "TabulatedAtmosphere"]
+    else:
+        assert [s[path] for s in sources] == list(values)
+
+
+def test_the_documented_path_table_is_the_one_tested():
+    from pathlib import Path
+
+    text = (Path(__file__).parents[2] / "docs" / "sweeps.md").read_text()
+    for path in DOCUMENTED_PATHS:
+        assert f"`{path}`" in text, path
 
 
 # ----------------------------------------------------------------------------- CLI form
@@ -248,34 +323,51 @@ def parse(argv):
     return spec_from_args(build_parser().parse_args(["sweep", *argv, "-o", "x.nc"]))
 
 
-def test_cli_flags_make_the_issue_grid():
+def test_cli_shorthands_make_the_paper_grid():
     spec = parse(["--case", "free-flight", "--kappa-hat", "1e-3:1e3:32", "--eta-hat",
                   "0.05:5:32", "--log", "--cmq", "all"])
-    assert spec.dims == ("kappa_hat", "eta_hat", "cmq") and spec.shape == (32, 32, 3)
+    assert spec.dims == (KAPPA, ETA, "vehicle.cmq") and spec.shape == (32, 32, 3)
     assert spec.axes[0].scale == "log" and spec.axes[1].scale == "log"
     one_log = parse(["--case", "free-flight", "--kappa-hat", "1e-3:1e3:4", "--eta-hat",
                      "0.5:2:4", "--log", "kappa-hat", "--cmq", "stable"])
-    assert one_log.axes[1].scale == "linear" and one_log.base_dict["cmq"] == "stable"
+    assert one_log.axes[1].scale == "linear"
+    assert one_log.tables["vehicle"]["cmq"] == "stable"
 
 
 def test_cli_flags_override_the_spec_file(tmp_path):
     path = tmp_path / "sweep.toml"
     path.write_text(TOML)
-    spec = parse([str(path), "--eta-hat", "1:2:2", "--set", "iad.x_cm_m=-2.7",
-                  "--axis", "initial.alpha_deg=2:8:3", "--rtol", "1e-5"])
-    names = [axis.name for axis in spec.axes]
-    assert names == ["kappa_hat", "eta_hat", "initial.alpha_deg"]
-    assert spec.axes[1].values == (1.0, 2.0)
-    assert spec.base_dict["iad.x_cm_m"] == -2.7 and spec.solver.rtol == 1e-5
+    spec = parse([str(path), "--eta-hat", "1:2:2", "--set", "vehicle.iad.x_cm_m=-2.7",
+                  "--axis", "case.initial.alpha_deg=2:8:3", "--axis",
+                  "vehicle.cmq=stable,neutral", "--rtol", "1e-5"])
+    assert [axis.path for axis in spec.axes] == [KAPPA, ETA, "case.initial.alpha_deg",
+                                                 "vehicle.cmq"]
+    assert spec.axes[1].values == (1.0, 2.0) and spec.axes[3].values == ("stable", "neutral")
+    assert spec.tables["vehicle"]["iad"]["x_cm_m"] == -2.7 and spec.solver.rtol == 1e-5
     assert spec.chunk_size == 16  # kept from the file
 
 
-def test_cli_range_errors():
+def test_a_run_configuration_sweeps_with_no_other_flag(tmp_path):
+    path = tmp_path / "run.toml"
+    path.write_text('[case]\npreset = "constant-velocity"\n[interface]\nkappa_hat = 3.0\n'
+                    'eta_hat = 2.0\n')
+    spec = parse([str(path)])
+    assert spec.size == 1 and spec.case_name == "constant-velocity"
+    hats = parse([str(path), "--kappa-hat", "1:10:3"])  # axes replace the file's value
+    assert hats.dims == (KAPPA,) and hats.tables["interface"] == {"kappa_hat": 3.0,
+                                                                  "eta_hat": 2.0}
+    dims = parse([str(path), "--axis", "interface.kappa_nm_per_rad=1e5,2e5", "--set",
+                  "interface.eta_nms_per_rad=100"])
+    assert dims.tables["interface"] == {"eta_nms_per_rad": 100.0}
+
+
+def test_cli_errors_name_the_flag_and_the_path():
     with pytest.raises(InputError) as error:
-        parse(["--case", "free-flight", "--kappa-hat", "1:2", "--eta-hat", "1:2:2"])
+        parse(["--kappa-hat", "1:2", "--eta-hat", "1:2:2"])
     assert error.value.field == "--kappa-hat"
-    with pytest.raises(InputError):
-        parse(["--kappa-hat", "1:2:2", "--eta-hat", "1:2:2"])  # no case
+    with pytest.raises(InputError) as error:
+        parse(["--kappa-hat", "1:2:2", "--eta-hat", "1:2:2", "--set", "vehicle.iad.mas=3"])
+    assert error.value.field == "--set" and "vehicle.iad.mass_kg" in str(error.value)
 
 
 def test_spec_and_cases_do_not_import_jax():

@@ -18,6 +18,8 @@ from iadsim.backends import TERMINATIONS, BackendOptions
 from iadsim.sweep.run import build_batch, linear_map
 from iadsim.sweep.spec import Axis, SweepSpec
 
+KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
+
 jb = pytest.importorskip("iadsim.backends.jax_backend")
 
 #: Issue targets: largest |delta alpha| and |delta B| between the two paths.
@@ -35,9 +37,9 @@ POINTS = {
 
 def _spec(case):
     points = POINTS[case]
-    return SweepSpec(case=case, points=(Axis("kappa_hat", tuple(p[0] for p in points)),
-                                        Axis("eta_hat", tuple(p[1] for p in points)),
-                                        Axis("cmq", tuple(p[2] for p in points))))
+    return SweepSpec.of_preset(case, points=(Axis(KAPPA, tuple(p[0] for p in points)),
+                                        Axis(ETA, tuple(p[1] for p in points)),
+                                        Axis("vehicle.cmq", tuple(p[2] for p in points))))
 
 
 @pytest.fixture(scope="module", params=sorted(POINTS))
@@ -113,9 +115,9 @@ def test_divergent_case_stops_on_the_angle_limit_at_the_same_time(both_paths):
 def test_failed_case_is_reported_and_leaves_its_batch_alone():
     """Constant velocity, kappa_hat 1e-3, eta_hat 0.05, unstable C_mQ tumbles; SciPy runs
     out of evaluations on it too.  The others in its batch are unaffected."""
-    spec = SweepSpec(case="constant-velocity", base={"case.duration_s": 5.0},
-                     points=(Axis("kappa_hat", (1e-3, 1e-2)), Axis("eta_hat", (0.05, 0.5)),
-                             Axis("cmq", ("unstable", "stable"))))
+    spec = SweepSpec.of_preset("constant-velocity", fixed={"case.duration_s": 5.0},
+                     points=(Axis(KAPPA, (1e-3, 1e-2)), Axis(ETA, (0.05, 0.5)),
+                             Axis("vehicle.cmq", ("unstable", "stable"))))
     options = BackendOptions(max_steps=20_000)
     batch, _, _ = build_batch(spec, [0, 1])
     together = jb.solve_batch(batch, options, "tsit5")

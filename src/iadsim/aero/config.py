@@ -30,6 +30,8 @@ values are checked as numbers, strings and arrays only.
 
 import copy
 import dataclasses
+import functools
+import json
 import math
 from pathlib import Path
 
@@ -271,6 +273,20 @@ def _linear(table: dict, cmq: str) -> LinearAero:
 
 
 def _newtonian(table: dict, body: str, base_dir: Path, cmq: str) -> TabulatedAero:
+    """The Newtonian model of a table, derived once per distinct table (a sweep builds the
+    same geometry for every grid point that does not change it)."""
+    key = json.dumps({"table": table, "body": body, "base_dir": str(base_dir), "cmq": cmq},
+                     sort_keys=True, default=str)
+    return _newtonian_cached(key)
+
+
+@functools.lru_cache(maxsize=64)
+def _newtonian_cached(key: str) -> TabulatedAero:
+    spec = json.loads(key)
+    return _derive_newtonian(spec["table"], spec["body"], Path(spec["base_dir"]), spec["cmq"])
+
+
+def _derive_newtonian(table: dict, body: str, base_dir: Path, cmq: str) -> TabulatedAero:
     checks.known_keys(table, ("model",) + NEWTONIAN_KEYS, "aero")
     for name in ("geometry", "mach"):
         if name not in table:

@@ -19,7 +19,8 @@ IMPLICIT = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5")
 SOLVERS = EXPLICIT + IMPLICIT + ("auto",)
 
 #: Termination codes, in the vocabulary of :class:`iadsim.Trajectory`.
-TERMINATIONS = ("duration", "mach", "alpha", "alpha_iad", "solver-failure")
+#: "altitude-range": the case left its atmosphere's valid altitudes (a failure).
+TERMINATIONS = ("duration", "mach", "alpha", "alpha_iad", "solver-failure", "altitude-range")
 #: Status codes.
 STATUSES = ("success", "failed")
 

@@ -102,6 +102,12 @@ def register_pytrees(obj) -> None:
     """
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         cls = type(obj)
+        if hasattr(cls, "tree_flatten") and hasattr(cls, "tree_unflatten"):
+            # A class that says which arrays its evaluation reads (TabulatedAero).
+            if cls not in _REGISTERED:
+                jax.tree_util.register_pytree_node_class(cls)
+                _REGISTERED[cls] = ()
+            return
         if cls not in _REGISTERED:
             _register(cls, obj)
         for f in dataclasses.fields(obj):
@@ -174,6 +180,7 @@ class Structure:
     duration_s: float
     has_mach_stop: bool
     has_alpha_stop: bool
+    has_altitude_range: bool = False
 
 
 @dataclass(frozen=True)
@@ -420,6 +427,9 @@ def _stop_margins(y, args, structure: Structure):
     if structure.has_alpha_stop:
         margins.append(jnp.abs(jnp.arctan2(y[1], y[0])) - args[2])
         margins.append(jnp.abs(flow_at_c(y, args[0].atmosphere, XP).alpha_iad_rad) - args[2])
+    if structure.has_altitude_range:
+        low, high = args[0].atmosphere.altitude_bounds()
+        margins.append(jnp.maximum(low - y[6], y[6] - high))
     return jnp.stack(margins)
 
 
@@ -427,6 +437,8 @@ def _stop_codes(structure: Structure) -> list[int]:
     codes = [TERMINATIONS.index("mach")] if structure.has_mach_stop else []
     if structure.has_alpha_stop:
         codes += [TERMINATIONS.index("alpha"), TERMINATIONS.index("alpha_iad")]
+    if structure.has_altitude_range:
+        codes.append(TERMINATIONS.index("altitude-range"))
     return codes
 
 
@@ -642,10 +654,14 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     alpha0 = np.degrees(np.arctan2(batch.y0[:, 1], batch.y0[:, 0]))
     alpha = np.concatenate([alpha0[:, None], alpha], axis=1)
     alpha = np.where(np.isfinite(alpha), alpha, np.nan)
-    failed = termination == TERMINATIONS.index("solver-failure")
+    left_range = termination == TERMINATIONS.index("altitude-range")
+    failed = (termination == TERMINATIONS.index("solver-failure")) | left_range
     messages = _result_messages()
     message = [(messages.get(int(r), "") or "non-finite state") if f else ""
                for r, f in zip(result, failed, strict=True)]
+    for row in np.flatnonzero(left_range):
+        message[row] = (f"left the atmosphere's valid altitude range at t = "
+                        f"{float(t_final[row]):.6g} s, altitude {float(y_final[row, 6]):.6g} m")
     return BatchResult(
         time_s=times[:alpha.shape[1]], alpha_deg=alpha,
         n_saved=np.isfinite(alpha).sum(axis=1), final_time_s=t_final, final_state=y_final,

@@ -9,6 +9,8 @@ DESCRIPTIONS = {
                         "temperature, g 3.71 m/s^2",
     "environment mars-constant-density": "density held at 2.78e-3 kg/m^3, speed of sound at "
                                          "20.0 km",
+    "environment earth": "U.S. Standard Atmosphere 1976 (0-150 km, ussa1976 package), "
+                         "g 9.80665 m/s^2",
     "case free-flight": "Table 4: Mach 5 at 20 km, alpha 5 deg, gravity; stop at Mach 2.5 or "
                         "|alpha| 30 deg",
     "case constant-velocity": "Table 3: Mach 4.5, alpha 5 deg, virtual thrust cancels drag, no "

@@ -106,7 +106,7 @@ def run(args) -> int:
         print(f"rerun: {args.recorded} was written by iadsim {attrs.get('iadsim_version')}, "
               f"this is {__version__}: results may differ", file=sys.stderr)
     dataset, summary = run_sweep(spec, args.output, workers=args.workers)
-    print(f"rerun: {summary.cases} {spec.case} cases of spec {spec.content_hash()} "
+    print(f"rerun: {summary.cases} {spec.case_name} cases of spec {spec.content_hash()} "
           f"({summary.computed_cases} computed, {summary.resumed_cases} resumed), "
           f"{summary.failures} failed -> {args.output}")
     if not args.compare:

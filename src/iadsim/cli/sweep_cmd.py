@@ -21,26 +21,36 @@ LOG_CHOICES = ("both", "kappa-hat", "eta-hat")
 
 def register(commands) -> None:
     parser = commands.add_parser(
-        "sweep", help="sweep a grid of cases (batched JAX backend) to NetCDF",
-        description="Compute a grid of cases over kappa_hat, eta_hat, the C_mQ setting or any "
-                    "numeric parameter, with the batched compiled backend; write an xarray "
-                    "dataset to NetCDF and a flat CSV.  Rerun the same command to resume an "
-                    "interrupted sweep.  See docs/sweeps.md.")
-    parser.add_argument("spec", nargs="?", type=Path,
-                        help="sweep spec TOML (flags below override it)")
+        "sweep", help="sweep a run configuration over any of its values (batched backend)",
+        description="Compute a grid of cases of a run configuration (the TOML file 'iadsim "
+                    "simulate' reads, with an optional [sweep] table; default: the paper "
+                    "presets) over any of its values -- interface.kappa_hat, vehicle.iad."
+                    "mass_kg, a geometry field, environment.scale_height_m, vehicle.cmq, ... "
+                    "-- with the batched compiled backend; write an xarray dataset to NetCDF "
+                    "and a flat CSV.  Rerun the same command to resume an interrupted sweep. "
+                    "See docs/sweeps.md.")
+    parser.add_argument("spec", nargs="?", type=Path, metavar="CONFIG",
+                        help="run configuration TOML, optionally with [sweep] axes (flags "
+                             "below override it)")
     parser.add_argument("--case", choices=presets.CASES,
-                        help="paper case preset (required unless the spec names it)")
-    parser.add_argument("--kappa-hat", metavar="LO:HI:N", help="kappa_hat axis")
-    parser.add_argument("--eta-hat", metavar="LO:HI:N", help="eta_hat axis")
+                        help="paper case preset (with its environment) instead of the "
+                             "config's case")
+    parser.add_argument("--axis", action="append", default=[],
+                        metavar="PATH=LO:HI:N[:log] | PATH=V1,V2,...",
+                        help="an axis over a configuration path, e.g. "
+                             "case.initial.alpha_deg=1:10:4 or vehicle.cmq=stable,neutral "
+                             "(repeatable)")
+    parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
+                        help="set a configuration value, e.g. vehicle.aeroshell.mass_kg=2500 "
+                             "(repeatable)")
+    parser.add_argument("--kappa-hat", metavar="LO:HI:N",
+                        help="shorthand for --axis interface.kappa_hat=LO:HI:N")
+    parser.add_argument("--eta-hat", metavar="LO:HI:N",
+                        help="shorthand for --axis interface.eta_hat=LO:HI:N")
     parser.add_argument("--log", nargs="?", const="both", choices=LOG_CHOICES,
                         help="log-spaced hat axes (both unless one is named)")
     parser.add_argument("--cmq", choices=CMQ_SETTINGS + ("all",),
-                        help="C_mQ setting; 'all' sweeps the three (default: the spec's, "
-                             "else neutral)")
-    parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE",
-                        help="fix a parameter, e.g. aeroshell.mass_kg=2500 (repeatable)")
-    parser.add_argument("--axis", action="append", default=[], metavar="PATH=LO:HI:N[:log]",
-                        help="another axis, e.g. initial.alpha_deg=1:10:4 (repeatable)")
+                        help="vehicle.cmq; 'all' sweeps the three settings")
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help="output NetCDF file (.nc); chunks are kept in OUTPUT.chunks/")
     parser.add_argument("--csv", type=Path,
@@ -66,95 +76,71 @@ def register(commands) -> None:
     parser.set_defaults(handler=run)
 
 
-def _parse_value(text: str):
-    lowered = text.strip().lower()
-    if lowered in ("true", "false"):
-        return lowered == "true"
-    try:
-        return float(text)
-    except ValueError:
-        return text.strip()
-
-
 def spec_from_args(args: argparse.Namespace):
-    """The spec of a command line: the TOML file (if any) with the flags over it."""
+    """The spec of a command line: the config file (if any) with the flags over it."""
+    from iadsim import config, paths
+    from iadsim.backends import BackendOptions
     from iadsim.sweep import spec as sweep_spec
 
-    tables = {}
+    tables = config.read_toml(args.spec) if args.spec is not None else {}
+    run_tables, sweep_table = sweep_spec.split_tables(tables)
     if args.spec is not None:
-        import tomllib
-
-        try:
-            with args.spec.open("rb") as handle:
-                tables = tomllib.load(handle)
-        except tomllib.TOMLDecodeError as error:
-            raise InputError(str(args.spec), "be valid TOML", str(error)) from None
-    base_spec = sweep_spec.from_dict(tables) if tables else None
-    case = args.case or (base_spec.case if base_spec else None)
-    if case is None:
-        raise InputError("--case", f"be given ({', '.join(presets.CASES)}) or named in the "
-                         "spec", "missing")
-    axes = list(base_spec.axes) if base_spec else []
-    base = dict(base_spec.base) if base_spec else {}
-    points = tuple(base_spec.points) if base_spec else ()
-    replaced: list = []
+        run_tables = sweep_spec.absolute_files(run_tables, args.spec.resolve().parent)
+    options = sweep_spec.options_from_table(sweep_table)
+    if args.case:
+        run_tables = config.merge(run_tables, {
+            "case": {"preset": args.case},
+            "environment": {"preset": presets.case_environment(args.case)}})
+    axes = list(options["axes"])
 
     def put_axis(axis):
-        replaced.append(axis.name)
-        for i, old in enumerate(axes):
-            if old.name == axis.name:
-                axes[i] = axis
-                break
-        else:
-            axes.append(axis)
-        base.pop(axis.name, None)
+        axes[:] = [old for old in axes if old.path != axis.path] + [axis]
 
     log = args.log or ""
-    for name, text, log_this in (("kappa_hat", args.kappa_hat, log in ("both", "kappa-hat")),
-                                 ("eta_hat", args.eta_hat, log in ("both", "eta-hat"))):
+    for path, text, log_this in (
+            ("interface.kappa_hat", args.kappa_hat, log in ("both", "kappa-hat")),
+            ("interface.eta_hat", args.eta_hat, log in ("both", "eta-hat"))):
         if text is not None:
-            put_axis(sweep_spec.parse_range(name, text, log_this))
+            put_axis(sweep_spec.parse_range(path, text, log_this,
+                                            where=f"--{path.split('.')[1].replace('_', '-')}"))
+    for text in args.axis:
+        put_axis(sweep_spec.parse_axis(text))
+    fixed = {}
     if args.cmq == "all":
-        put_axis(sweep_spec.Axis("cmq", CMQ_SETTINGS))
+        put_axis(sweep_spec.Axis("vehicle.cmq", CMQ_SETTINGS))
     elif args.cmq is not None:
-        axes[:] = [axis for axis in axes if axis.name != "cmq"]
-        base["cmq"] = args.cmq
-    elif not any(axis.name == "cmq" for axis in axes + list(points)) and "cmq" not in base:
-        base["cmq"] = "neutral"
-    for item in args.axis:
-        path, sep, text = item.partition("=")
-        if not sep:
-            raise InputError("--axis", "be PATH=LO:HI:N[:log]", item)
-        parts = text.split(":")
-        is_log = len(parts) == 4 and parts[3].lower() == "log"
-        if len(parts) == 4 and not is_log:
-            raise InputError("--axis", "end in ':log' when it has four parts", item)
-        put_axis(sweep_spec.parse_range(path.strip(), ":".join(parts[:3]), is_log))
+        fixed["vehicle.cmq"] = args.cmq
     for item in args.set:
         path, sep, text = item.partition("=")
-        if not sep:
+        if not sep or not path.strip():
             raise InputError("--set", "be PATH=VALUE", item)
-        path = path.strip()
-        axes[:] = [axis for axis in axes if axis.name != path]
-        base[path] = _parse_value(text)
-    solver = dict(vars(base_spec.solver)) if base_spec else {}
+        fixed[path.strip()] = sweep_spec.parse_value(text)
+    known = paths.catalogue(paths.explicit_tables(run_tables))
+    for path in fixed:
+        paths.check_path(path, known, "--set")
+    axes = [axis for axis in axes if axis.path not in fixed]
+    swept = {axis.path for axis in axes}
+    for axis_kind, other in ((paths.HAT_PATHS, paths.DIMENSIONAL_PATHS),
+                             (paths.DIMENSIONAL_PATHS, paths.HAT_PATHS)):
+        if swept & set(axis_kind) and "interface" in run_tables:  # axes override the file
+            run_tables["interface"] = {key: value for key, value in
+                                       run_tables["interface"].items()
+                                       if f"interface.{key}" not in other}
+    run_tables = config.merge(run_tables, paths.overlay(fixed))
+    solver = dict(vars(options["solver"]))
     for key, value in (("solver", args.solver), ("rtol", args.rtol),
                        ("samples_per_s", args.samples_per_s)):
         if value is not None:
             solver[key] = value
-    from iadsim.backends import BackendOptions
-
     try:
-        options = BackendOptions(**solver)
+        backend = BackendOptions(**solver)
     except InputError as error:
         raise error.within("solver") from None
-    chunk_size = args.chunk_size or (base_spec.chunk_size if base_spec else
-                                     sweep_spec.DEFAULT_CHUNK_SIZE)
     return sweep_spec.SweepSpec(
-        case=case, axes=tuple(axes), base=base, points=points, solver=options,
-        chunk_size=chunk_size,
-        fit=(not args.no_fit) and (base_spec.fit if base_spec else True),
-        linear_only=args.linear_only or (base_spec.linear_only if base_spec else False))
+        config=run_tables, axes=tuple(axes), points=options["points"], solver=backend,
+        chunk_size=args.chunk_size or options["chunk_size"],
+        fit=(not args.no_fit) and options["fit"],
+        linear_only=args.linear_only or options["linear_only"])
 
 
 class _Progress:
@@ -204,7 +190,7 @@ def run(args) -> int:
     where = (f"dask scheduler {args.scheduler}" if args.scheduler else
              f"dask LocalCluster of {args.local_cluster}" if args.local_cluster else
              f"{args.workers} local process(es)" if args.workers else "local processes")
-    print(f"sweep: {spec.size} {spec.case} cases over {', '.join(spec.dims) or 'one point'} "
+    print(f"sweep: {spec.size} {spec.case_name} cases over {', '.join(spec.dims) or 'one point'} "
           f"({where}; spec {spec.content_hash()})", file=sys.stderr)
     try:
         dataset, summary = run_sweep(spec, args.output, workers=args.workers,

@@ -25,23 +25,27 @@ class Grid:
 FULL = Grid(32, 32)
 QUICK = Grid(6, 5)
 
-#: name -> (case, fixed values) of each sweep.
+#: name -> (case preset, configuration values) of each sweep: the paper vehicle's run
+#: configuration, swept over kappa_hat x eta_hat like any other configuration.
 SWEEPS = {
-    "fig06_constant_velocity": ("constant-velocity", {"cmq": "neutral"}),
-    "fig07a_free_flight_neutral": ("free-flight", {"cmq": "neutral"}),
-    "fig07b_free_flight_stable": ("free-flight", {"cmq": "stable"}),
-    "fig07c_free_flight_unstable": ("free-flight", {"cmq": "unstable"}),
-    "gravity_off_free_flight_neutral": ("free-flight", {"cmq": "neutral", "gravity": False}),
+    "fig06_constant_velocity": ("constant-velocity", {"vehicle.cmq": "neutral"}),
+    "fig07a_free_flight_neutral": ("free-flight", {"vehicle.cmq": "neutral"}),
+    "fig07b_free_flight_stable": ("free-flight", {"vehicle.cmq": "stable"}),
+    "fig07c_free_flight_unstable": ("free-flight", {"vehicle.cmq": "unstable"}),
+    "gravity_off_free_flight_neutral": ("free-flight", {"vehicle.cmq": "neutral",
+                                                        "case.gravity": False}),
 }
+#: The map dimensions (eta_hat rows, kappa_hat columns).
+ROWS, COLUMNS = "interface.eta_hat", "interface.kappa_hat"
 
 
 def sweep_spec(name: str, grid: Grid):
     from iadsim.sweep import Axis, SweepSpec
 
-    case, base = SWEEPS[name]
-    axes = (Axis.log("eta_hat", *ETA_HAT_RANGE, grid.n_eta),
-            Axis.log("kappa_hat", *KAPPA_HAT_RANGE, grid.n_kappa))
-    return SweepSpec(case=case, axes=axes, base=base)
+    case, fixed = SWEEPS[name]
+    axes = (Axis.log(ROWS, *ETA_HAT_RANGE, grid.n_eta),
+            Axis.log(COLUMNS, *KAPPA_HAT_RANGE, grid.n_kappa))
+    return SweepSpec.of_preset(case, fixed, axes=axes)
 
 
 def compute(root: Path, grid: Grid, show_progress: bool = True,
@@ -69,7 +73,7 @@ def compute(root: Path, grid: Grid, show_progress: bool = True,
 
 
 def _array(dataset, name):
-    return np.asarray(dataset[name].transpose("eta_hat", "kappa_hat").values)
+    return np.asarray(dataset[name].transpose(ROWS, COLUMNS).values)
 
 
 def _regimes(dataset) -> np.ndarray:
@@ -84,8 +88,8 @@ def as_maps(results: dict) -> Maps:
     regimes = {setting: _regimes(results[f"fig07{letter}_free_flight_{setting}"][0])
                for letter, setting in (("a", "neutral"), ("b", "stable"), ("c", "unstable"))}
     return Maps(
-        kappa_hat=np.asarray(cv["kappa_hat"].values),
-        eta_hat=np.asarray(cv["eta_hat"].values),
+        kappa_hat=np.asarray(cv[COLUMNS].values),
+        eta_hat=np.asarray(cv[ROWS].values),
         cv_fit_b=_array(cv, "b_long_per_s"),
         cv_accepted=_array(cv, "fit_accepted").astype(bool),
         cv_linear_b=_array(cv, "linear_decay_per_s"),

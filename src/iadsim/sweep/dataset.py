@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from iadsim import __version__
-from iadsim.sweep.spec import SweepSpec, dimension_name, parameter_attributes
+from iadsim.sweep.spec import SweepSpec, parameter_attributes
 
 #: Per-case result variables: name -> (kind, units or None, long name).  kind: 'f' float,
 #: 'i' integer, 'b' boolean, 's' string.
@@ -113,31 +113,33 @@ def assemble(spec: SweepSpec, results: dict[str, np.ndarray], interface: dict,
         data_vars[name] = (dims + (extra_dim,), values, attrs)
     coords = {}
     for axis in spec.axes:
-        values = np.asarray(axis.values, dtype=str if axis.name == "cmq" else float)
-        coords[dimension_name(axis.name)] = (
-            (dimension_name(axis.name),), values,
-            {**parameter_attributes(axis.name), "parameter": axis.name, "scale": axis.scale})
+        coords[axis.path] = ((axis.path,), _coordinate(axis),
+                             {**parameter_attributes(axis.path), "scale": axis.scale})
     if spec.points:
         coords["point"] = (("point",), np.arange(spec.points[0].size),
                            {"long_name": "index of a listed point"})
         for axis in spec.points:
-            values = np.asarray(axis.values, dtype=str if axis.name == "cmq" else float)
-            coords[dimension_name(axis.name)] = (("point",), values,
-                                                 {**parameter_attributes(axis.name),
-                                                  "parameter": axis.name})
-    swept = {axis.name for axis in spec.axes + spec.points}
-    for name, long_name, units in (
-            ("kappa_nm_per_rad", "interface stiffness kappa", "N m/rad"),
-            ("eta_nms_per_rad", "interface damping eta", "N m s/rad"),
-            ("kappa_hat", "non-dimensional interface stiffness (eq 25)", "1"),
-            ("eta_hat", "non-dimensional interface damping (eqs 26-27)", "1")):
-        if name in swept or f"interface.{name}" in swept:
-            continue
-        coords[name] = (dims, np.asarray(interface[name], dtype=float).reshape(shape),
-                        {"long_name": long_name, "units": units})
+            coords[axis.path] = (("point",), _coordinate(axis), parameter_attributes(axis.path))
+    swept = {axis.path for axis in spec.axes + spec.points}
+    for name in INTERFACE_COORDINATES:
+        path = f"interface.{name}"
+        if path not in swept:
+            coords[path] = (dims, np.asarray(interface[name], dtype=float).reshape(shape),
+                            parameter_attributes(path))
     dataset = xr.Dataset(data_vars, coords=coords)
     dataset.attrs = global_attributes(spec, base_config)
     return dataset
+
+
+#: The interface of every case, as coordinates ``interface.<name>`` where not swept.
+INTERFACE_COORDINATES = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad")
+
+
+def _coordinate(axis) -> np.ndarray:
+    if axis.numeric:
+        return np.asarray(axis.values, dtype=float)
+    return np.asarray([str(v).lower() if isinstance(v, bool) else v for v in axis.values],
+                      dtype=str)
 
 
 def global_attributes(spec: SweepSpec, base_config: dict) -> dict:
@@ -145,11 +147,11 @@ def global_attributes(spec: SweepSpec, base_config: dict) -> dict:
     import jax
 
     return {
-        "title": f"iadsim sweep, {spec.case} case",
+        "title": f"iadsim sweep, {spec.case_name} case",
         "source": f"iadsim {__version__} (JAX {jax.__version__}, diffrax "
                   f"{diffrax.__version__}, float64)",
         "iadsim_version": __version__,
-        "case": spec.case,
+        "case": spec.case_name,
         "spec_hash": spec.content_hash(),
         "spec_json": spec.to_json(),
         "spec_toml": spec.to_toml(),

@@ -74,11 +74,14 @@ class SweepSummary:
 # ----------------------------------------------------------------------------- batches
 
 
-def _structure(case):
+def _structure(group):
     from iadsim.backends.jax_backend import Structure
 
+    case = group.case
+    low, high = group.environment.atmosphere.altitude_range_m
     return Structure(duration_s=float(case.duration_s), has_mach_stop=case.stop_mach is not None,
-                     has_alpha_stop=case.max_abs_alpha_deg is not None)
+                     has_alpha_stop=case.max_abs_alpha_deg is not None,
+                     has_altitude_range=math.isfinite(low) or math.isfinite(high))
 
 
 def build_batch(spec: SweepSpec, indices):
@@ -94,10 +97,10 @@ def build_batch(spec: SweepSpec, indices):
 
     indices = np.asarray(indices, dtype=np.int64)
     found = sweep_cases.groups(spec, indices)
-    structures = {_structure(group.case) for group in found}
+    structures = {_structure(group) for group in found}
     if len(structures) != 1:
-        raise InputError("sweep", "keep the stop rules and duration fixed across the grid",
-                         sorted(map(str, structures)))
+        raise InputError("sweep", "keep the stop rules, the duration and the kind of "
+                         "atmosphere fixed across the grid", sorted(map(str, structures)))
     structure = structures.pop()
     parts, order, where = [], [], [None] * indices.size
     for g, group in enumerate(found):
@@ -262,7 +265,7 @@ def linear_map(spec: SweepSpec) -> dict[str, np.ndarray]:
             coordinates = modes_module.linearise(eom, trim).coordinates
             batch = jb.broadcast_batch(equations_for(group.vehicle, group.environment,
                                                      group.case), trim, None, None,
-                                       group.indices.size, _structure(group.case))
+                                       group.indices.size, _structure(group))
             batch = jb.with_interface(batch, group.kappa_nm_per_rad, group.eta_nms_per_rad)
             values = jb.modal_eigenvalues(batch.eom, batch.y0, coordinates)
             for row, index in enumerate(group.indices):

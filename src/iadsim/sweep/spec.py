@@ -1,46 +1,35 @@
-"""The sweep specification: which case, which fixed values, which axes, which solver.
+"""The sweep specification: a run configuration, the axes over its paths, the solver.
 
-A :class:`SweepSpec` is a value (frozen, hashable, JSON/TOML round-trip).  Its grid is the
-outer product of its axes, optionally times one *list* dimension (``points``: several
-parameters varied together, one value each per point).  Parameters are named by paths:
+A :class:`SweepSpec` is a value (frozen, hashable, JSON/TOML round-trip).  Its ``config`` is
+a run configuration -- the tables ``iadsim simulate`` reads, presets allowed -- and its
+grid is the outer product of its axes, optionally times one *list* dimension (``points``:
+several paths varied together, one value each per point).  An axis names a value of the
+configuration by its dotted path (:mod:`iadsim.paths`): ``interface.kappa_hat``,
+``vehicle.iad.mass_kg``, ``vehicle.aeroshell.aero.geometry.half_angle_deg``,
+``environment.scale_height_m``, ``case.initial.alpha_deg``; names (``vehicle.cmq``,
+``environment.preset``) and switches (``case.gravity``) take lists.  The same path names
+are the dataset's dimensions.
 
-=============================  ============================================================
-path                           meaning
-=============================  ============================================================
-``kappa_hat``, ``eta_hat``     interface, non-dimensional (eqs 25-27, this case's q_inf,0)
-``interface.kappa_nm_per_rad`` interface stiffness [N m/rad] (instead of the hats)
-``interface.eta_nms_per_rad``  interface damping [N m s/rad]
-``cmq``                        C_mQ setting: 'stable', 'neutral' or 'unstable' (Table 2)
-``aeroshell.<field>``          a :class:`iadsim.Body` field (``mass_kg``, ``x_cm_m``, ...)
-``iad.<field>``                the same for the IAD
-``aeroshell.aero.<field>``     a :class:`iadsim.aero.LinearAero` field (``cm_alpha_per_rad``)
-``initial.<field>``            an :class:`iadsim.InitialState` field (``alpha_deg``, ...)
-``environment.<field>``        ``gravity_m_s2`` or a field of the case's atmosphere
-                               (constant: ``density_kg_m3``, ``speed_of_sound_m_s``;
-                               exponential: ``surface_density_kg_m3``, ``scale_height_m``...)
-``case.<field>``               ``stop_mach``, ``max_abs_alpha_deg`` (``duration_s``: base
-                               only, it shapes the compiled program)
-=============================  ============================================================
+TOML form (docs/sweeps.md): a run configuration plus a ``[sweep]`` table::
 
-TOML form (docs/sweeps.md)::
-
-    case = "free-flight"
-
-    [base]
+    [case]
+    preset = "free-flight"
+    [vehicle]
+    preset = "paper"
     cmq = "stable"
-    "initial.alpha_deg" = 5.0
 
-    [[axis]]
-    name = "kappa_hat"
+    [sweep]
+    chunk_size = 64                 # cases per compiled batch
+    [[sweep.axis]]
+    path = "interface.kappa_hat"
     lo = 1e-3
     hi = 1e3
     n = 32
     log = true
-
-    [axes.eta_hat]
+    [[sweep.axis]]
+    path = "interface.eta_hat"
     values = [0.05, 0.5, 2.0, 5.0]
-
-    [solver]
+    [sweep.solver]                  # iadsim.backends.BackendOptions
     rtol = 1e-6
 
 Nothing here imports JAX.
@@ -48,98 +37,53 @@ Nothing here imports JAX.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import functools
 import hashlib
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from iadsim import __version__, checks, presets
-from iadsim.aero.linear import CMQ_SETTINGS, LinearAero
+from iadsim import __version__, checks, config, paths
 from iadsim.backends import BackendOptions
-from iadsim.case import InitialState
 from iadsim.errors import InputError
-from iadsim.vehicle import Body
 
-INTERFACE_HATS = ("kappa_hat", "eta_hat")
-INTERFACE_DIMENSIONAL = ("interface.kappa_nm_per_rad", "interface.eta_nms_per_rad")
-BODY_FIELDS = tuple(f.name for f in dataclasses.fields(Body) if f.name != "aero")
-AERO_FIELDS = tuple(f.name for f in dataclasses.fields(LinearAero))
-INITIAL_FIELDS = tuple(f.name for f in dataclasses.fields(InitialState))
-CASE_FIELDS = ("stop_mach", "max_abs_alpha_deg")
-ATMOSPHERE_FIELDS = {
-    "constant": ("density_kg_m3", "speed_of_sound_m_s"),
-    "exponential": ("surface_density_kg_m3", "scale_height_m", "gas_constant_j_kg_k", "gamma"),
-}
-#: Switches allowed in ``base`` only (structure, not numbers).
-BASE_SWITCHES = ("rigid", "gravity", "case.duration_s")
-
-#: Units and long names of the parameters (dataset attributes).
-_UNITS = {
-    "mass_kg": "kg", "inertia_kg_m2": "kg m^2", "x_cm_m": "m", "z_cm_m": "m",
-    "reference_area_m2": "m^2", "reference_length_m": "m", "ca_max": "1",
-    "cn_alpha_per_rad": "1/rad", "cm_alpha_per_rad": "1/rad", "cmq_per_rad": "1/rad",
-    "mach": "1", "alpha_deg": "deg", "theta_deg": "deg", "delta_theta_deg": "deg",
-    "altitude_m": "m", "q_deg_s": "deg/s", "q_iad_deg_s": "deg/s", "stop_mach": "1",
-    "max_abs_alpha_deg": "deg", "density_kg_m3": "kg/m^3", "speed_of_sound_m_s": "m/s",
-    "surface_density_kg_m3": "kg/m^3", "scale_height_m": "m", "gas_constant_j_kg_k": "J/(kg K)",
-    "gamma": "1", "gravity_m_s2": "m/s^2", "kappa_nm_per_rad": "N m/rad",
-    "eta_nms_per_rad": "N m s/rad",
-}
+#: Units by the suffix of a path's last key (dataset attributes).
+_UNIT_SUFFIXES = (("_kg_m2", "kg m^2"), ("_kg_m3", "kg/m^3"), ("_j_kg_k", "J/(kg K)"),
+                  ("_nms_per_rad", "N m s/rad"), ("_nm_per_rad", "N m/rad"),
+                  ("_per_rad", "1/rad"), ("_m_s2", "m/s^2"), ("_deg_s", "deg/s"),
+                  ("_m_s", "m/s"), ("_m2", "m^2"), ("_kg", "kg"), ("_deg", "deg"),
+                  ("_s", "s"), ("_m", "m"), ("_k", "K"))
 _LONG = {
-    "kappa_hat": "non-dimensional interface stiffness (eq 25)",
-    "eta_hat": "non-dimensional interface damping (eqs 26-27)",
-    "cmq": "pitch-damping setting (Table 2 stable, zero, or sign-flipped)",
+    "interface.kappa_hat": "non-dimensional interface stiffness (eq 25)",
+    "interface.eta_hat": "non-dimensional interface damping (eqs 26-27)",
     "interface.kappa_nm_per_rad": "interface stiffness",
     "interface.eta_nms_per_rad": "interface damping",
+    "vehicle.cmq": "pitch-damping setting (the model's C_mQ, zero, or sign-flipped)",
 }
 
-#: Solver keys of the ``[solver]`` table: BackendOptions fields plus the chunking.
-SOLVER_KEYS = tuple(f.name for f in dataclasses.fields(BackendOptions)) + ("chunk_size",)
-
+#: Keys of the ``[sweep]`` table.
+SWEEP_KEYS = ("axis", "points", "solver", "chunk_size", "fit", "linear_only")
+#: Keys of an axis table.
+AXIS_KEYS = ("path", "values", "lo", "hi", "n", "log")
 DEFAULT_CHUNK_SIZE = 64
 
 
-def atmosphere_kind(case_name: str) -> str:
-    """'constant' or 'exponential': the atmosphere of the paper's environment of a case."""
-    from iadsim import atmosphere
-
-    env = presets.environment(presets.case_environment(case_name))
-    return "constant" if isinstance(env.atmosphere, atmosphere.ConstantAtmosphere) \
-        else "exponential"
-
-
-def parameter_paths(case_name: str) -> tuple[str, ...]:
-    """Every parameter path a spec for ``case_name`` may set or sweep."""
-    paths = list(INTERFACE_HATS + INTERFACE_DIMENSIONAL + ("cmq",))
-    for body in ("aeroshell", "iad"):
-        paths += [f"{body}.{name}" for name in BODY_FIELDS]
-        paths += [f"{body}.aero.{name}" for name in AERO_FIELDS]
-    paths += [f"initial.{name}" for name in INITIAL_FIELDS]
-    paths += [f"case.{name}" for name in CASE_FIELDS]
-    paths += ["environment.gravity_m_s2"]
-    paths += [f"environment.{name}" for name in ATMOSPHERE_FIELDS[atmosphere_kind(case_name)]]
-    return tuple(paths)
-
-
 def parameter_attributes(path: str) -> dict:
-    """``units`` and ``long_name`` of a parameter path."""
+    """``units`` and ``long_name`` of a path (dataset attributes)."""
     leaf = path.rsplit(".", 1)[-1]
-    units = "1" if path in INTERFACE_HATS or path == "cmq" else _UNITS.get(leaf, "1")
-    long_name = _LONG.get(path, path.replace(".", " ").replace("_", " "))
-    attrs = {"long_name": long_name}
-    if path != "cmq":
-        attrs["units"] = units
+    attrs = {"long_name": _LONG.get(path, path.replace(".", " ").replace("_", " "))}
+    if path in paths.HAT_PATHS or leaf in ("mach", "gamma", "stop_mach", "ca_max", "tau"):
+        attrs["units"] = "1"
+    else:
+        units = next((u for suffix, u in _UNIT_SUFFIXES if leaf.endswith(suffix)), None)
+        if units is not None:
+            attrs["units"] = units
     return attrs
-
-
-def dimension_name(path: str) -> str:
-    """Dataset dimension / coordinate name of a parameter path (dots become '__')."""
-    return path.replace(".", "__")
 
 
 # ----------------------------------------------------------------------------- axes
@@ -147,91 +91,130 @@ def dimension_name(path: str) -> str:
 
 @dataclass(frozen=True)
 class Axis:
-    """One grid dimension: a parameter and its values.
+    """One grid dimension: a configuration path and its values.
 
     Parameters
     ----------
-    name
-        Parameter path (module docstring).
+    path
+        Dotted configuration path (:mod:`iadsim.paths`).
     values
-        The values, in order (strings for ``cmq``, numbers otherwise).
+        The values, in order (numbers, or names / switches for such paths).
     scale
         'linear', 'log' or 'list': how the values were made (recorded in the dataset).
     """
 
-    name: str
+    path: str
     values: tuple
     scale: str = "list"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise InputError("axis.name", "be a parameter path", self.name)
-        checks.one_of(f"{self.name}.scale", self.scale, ("linear", "log", "list"))
+        if not isinstance(self.path, str) or not self.path:
+            raise InputError("axis.path", "be a configuration path", self.path)
+        checks.one_of(f"{self.path}.scale", self.scale, ("linear", "log", "list"))
         values = tuple(self.values) if not isinstance(self.values, str) else (self.values,)
         if not values:
-            raise InputError(f"{self.name}.values", "hold at least one value (empty grid)",
+            raise InputError(f"{self.path}.values", "hold at least one value (empty grid)",
                              list(values))
-        if self.name == "cmq":
-            for value in values:
-                checks.one_of(f"{self.name}.values", value, CMQ_SETTINGS)
-        else:
-            values = tuple(checks.finite(f"{self.name}.values", v) for v in values)
+        numeric = [not isinstance(v, str | bool) for v in values]
+        if any(numeric) and not all(numeric):
+            raise InputError(f"{self.path}.values", "be all numbers or all names", list(values))
+        if all(numeric):
+            values = tuple(checks.finite(f"{self.path}.values", v) for v in values)
         object.__setattr__(self, "values", values)
 
     @property
     def size(self) -> int:
         return len(self.values)
 
-    @classmethod
-    def linear(cls, name: str, lo: float, hi: float, n: int) -> Axis:
-        """``n`` evenly spaced values from ``lo`` to ``hi`` (both included)."""
-        lo, hi, n = _range_checks(name, lo, hi, n, log=False)
-        values = np.linspace(lo, hi, n) if n > 1 else np.array([lo])
-        return cls(name, tuple(float(v) for v in values), "linear")
+    @property
+    def numeric(self) -> bool:
+        return not isinstance(self.values[0], str | bool)
 
     @classmethod
-    def log(cls, name: str, lo: float, hi: float, n: int) -> Axis:
+    def linear(cls, path: str, lo: float, hi: float, n: int) -> Axis:
+        """``n`` evenly spaced values from ``lo`` to ``hi`` (both included)."""
+        lo, hi, n = _range_checks(path, lo, hi, n, log=False)
+        values = np.linspace(lo, hi, n) if n > 1 else np.array([lo])
+        return cls(path, tuple(float(v) for v in values), "linear")
+
+    @classmethod
+    def log(cls, path: str, lo: float, hi: float, n: int) -> Axis:
         """``n`` log-spaced values from ``lo`` to ``hi`` (both included, exactly)."""
-        lo, hi, n = _range_checks(name, lo, hi, n, log=True)
+        lo, hi, n = _range_checks(path, lo, hi, n, log=True)
         values = np.logspace(math.log10(lo), math.log10(hi), n) if n > 1 else np.array([lo])
         values[0], values[-1] = lo, hi
-        return cls(name, tuple(float(v) for v in values), "log")
+        return cls(path, tuple(float(v) for v in values), "log")
+
+    def array(self) -> np.ndarray:
+        return np.asarray(self.values, dtype=float if self.numeric else object)
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "values": list(self.values), "scale": self.scale}
+        return {"path": self.path, "values": list(self.values), "scale": self.scale}
 
 
-def _range_checks(name, lo, hi, n, log: bool):
-    lo = checks.finite(f"{name}.lo", lo)
-    hi = checks.finite(f"{name}.hi", hi)
-    if isinstance(n, bool) or not isinstance(n, int) or isinstance(n, float):
-        raise InputError(f"{name}.n", "be an integer >= 1", n)
+def _range_checks(path, lo, hi, n, log: bool):
+    lo = checks.finite(f"{path}.lo", lo)
+    hi = checks.finite(f"{path}.hi", hi)
+    if isinstance(n, bool) or not isinstance(n, int):
+        raise InputError(f"{path}.n", "be an integer >= 1", n)
     if n < 1:
-        raise InputError(f"{name}.n", "be >= 1 (empty grid)", n)
+        raise InputError(f"{path}.n", "be >= 1 (empty grid)", n)
     if lo > hi:
-        raise InputError(f"{name}.lo", f"be <= hi = {hi}", lo)
+        raise InputError(f"{path}.lo", f"be <= hi = {hi}", lo)
     if n > 1 and lo == hi:
-        raise InputError(f"{name}.hi", f"exceed lo = {lo} when n > 1", hi)
+        raise InputError(f"{path}.hi", f"exceed lo = {lo} when n > 1", hi)
     if log and lo <= 0.0:
-        raise InputError(f"{name}.lo", "be > 0 on a log axis", lo)
+        raise InputError(f"{path}.lo", "be > 0 on a log axis", lo)
     return lo, hi, n
 
 
-def parse_range(name: str, text: str, log: bool) -> Axis:
-    """An axis from the CLI form ``LO:HI:N``."""
+def parse_axis(text: str, where: str = "--axis") -> Axis:
+    """An axis from the CLI forms ``PATH=LO:HI:N[:log]`` and ``PATH=V1,V2,...``."""
+    path, sep, rest = text.partition("=")
+    path = path.strip()
+    if not sep or not path or not rest:
+        raise InputError(where, "be PATH=LO:HI:N[:log] or PATH=V1,V2,...", text)
+    if ":" in rest:
+        return parse_range(path, rest, where=where)
+    return Axis(path, tuple(parse_value(v) for v in rest.split(",")), "list")
+
+
+def parse_range(path: str, text: str, log: bool = False, where: str = "--axis") -> Axis:
+    """An axis from ``LO:HI:N`` (``:log`` at the end, or ``log=True``, spaces it by log)."""
     parts = text.split(":")
+    if len(parts) == 4:
+        if parts[3].strip().lower() != "log":
+            raise InputError(where, "end in ':log' when it has four parts", text)
+        parts, log = parts[:3], True
     if len(parts) != 3:
-        raise InputError(f"--{name.replace('_', '-')}", "be LO:HI:N", text)
+        raise InputError(where, "be LO:HI:N[:log]", text)
     try:
-        lo, hi = float(parts[0]), float(parts[1])
-        n = int(parts[2])
+        lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
-        raise InputError(f"--{name.replace('_', '-')}", "be LO:HI:N with numbers", text) \
-            from None
-    return Axis.log(name, lo, hi, n) if log else Axis.linear(name, lo, hi, n)
+        raise InputError(where, "be LO:HI:N[:log] with numbers", text) from None
+    return Axis.log(path, lo, hi, n) if log else Axis.linear(path, lo, hi, n)
+
+
+def parse_value(text: str):
+    """A CLI value: true/false, a number, or a name."""
+    lowered = text.strip().lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    try:
+        return float(text)
+    except ValueError:
+        return text.strip()
 
 
 # ----------------------------------------------------------------------------- the spec
+
+
+def _canonical(tables) -> str:
+    if isinstance(tables, str):
+        tables = json.loads(tables)
+    if not isinstance(tables, dict):
+        raise InputError("config", "be a table of run-configuration sections", tables)
+    return json.dumps(tables, sort_keys=True, separators=(",", ":"))
 
 
 @dataclass(frozen=True)
@@ -240,14 +223,12 @@ class SweepSpec:
 
     Parameters
     ----------
-    case
-        'free-flight' or 'constant-velocity' (the paper's presets, with their environment).
+    config
+        The base run configuration: the tables ``iadsim simulate`` reads (a dict; stored
+        as canonical JSON).  Relative file paths must have been made absolute
+        (:func:`load` does).  Its ``[interface]`` may be absent when axes give it.
     axes
         Grid dimensions (outer product), in dataset dimension order.
-    base
-        Fixed values: parameter paths (module docstring) plus the switches ``rigid``,
-        ``gravity`` and ``case.duration_s``.  The interface must be complete over base and
-        axes: kappa_hat and eta_hat, or the two dimensional values.  ``cmq`` too.
     points
         Optional list dimension ``point``: axes of equal length varied together.
     solver
@@ -261,9 +242,8 @@ class SweepSpec:
         Only the linearised modes at the trim (no integration; fast maps).
     """
 
-    case: str
+    config: str
     axes: tuple = ()
-    base: tuple = ()
     points: tuple = ()
     solver: BackendOptions = field(default_factory=BackendOptions)
     chunk_size: int = DEFAULT_CHUNK_SIZE
@@ -271,90 +251,101 @@ class SweepSpec:
     linear_only: bool = False
 
     def __post_init__(self) -> None:
-        checks.one_of("case", self.case, presets.CASES)
-        base = dict(self.base.items()) if isinstance(self.base, dict) else dict(self.base)
-        object.__setattr__(self, "base", tuple(sorted(base.items())))
+        object.__setattr__(self, "config", _canonical(self.config))
         object.__setattr__(self, "axes", tuple(self.axes))
         object.__setattr__(self, "points", tuple(self.points))
         if not isinstance(self.solver, BackendOptions):
-            raise InputError("solver", "be a BackendOptions", type(self.solver).__name__)
+            raise InputError("sweep.solver", "be a BackendOptions", type(self.solver).__name__)
         if isinstance(self.chunk_size, bool) or not isinstance(self.chunk_size, int) or \
                 not 1 <= self.chunk_size <= 4096:
-            raise InputError("chunk_size", "be an integer in [1, 4096]", self.chunk_size)
+            raise InputError("sweep.chunk_size", "be an integer in [1, 4096]", self.chunk_size)
         for name in ("fit", "linear_only"):
             if not isinstance(getattr(self, name), bool):
-                raise InputError(name, "be true or false", getattr(self, name))
+                raise InputError(f"sweep.{name}", "be true or false", getattr(self, name))
         self._validate()
+
+    @classmethod
+    def of_preset(cls, case: str, fixed: dict | None = None, **options) -> SweepSpec:
+        """A spec on the paper vehicle in a paper case (and its environment), with
+        ``fixed`` {path: value} set in the configuration."""
+        from iadsim import presets
+
+        checks.one_of("case", case, presets.CASES)
+        tables = {"case": {"preset": case}, "vehicle": {"preset": "paper"}}
+        return cls(config=config.merge(tables, paths.overlay(fixed or {})), **options)
 
     # -- validation
 
     def _validate(self) -> None:
-        allowed = set(parameter_paths(self.case))
-        swept = [axis.name for axis in self.axes + self.points]
+        known = self.known_paths
+        swept = [axis.path for axis in self.axes + self.points]
         for axis in self.axes + self.points:
             if not isinstance(axis, Axis):
-                raise InputError("axes", "hold Axis objects", type(axis).__name__)
-            if axis.name not in allowed:
-                raise InputError("axis.name", f"be a parameter of the {self.case} case "
-                                 "(see docs/sweeps.md)", axis.name, _hint(axis.name, allowed))
+                raise InputError("sweep.axis", "hold Axis objects", type(axis).__name__)
+            paths.check_path(axis.path, known, "sweep.axis.path")
+            wanted = "number" if axis.numeric else "a name or switch"
+            if (known[axis.path] == "number") != axis.numeric:
+                raise InputError(f"{axis.path}.values", f"not be {wanted}s: the path holds "
+                                 f"a {known[axis.path]}", list(axis.values))
+            if axis.path in paths.CATEGORICAL:
+                for value in axis.values:
+                    checks.one_of(f"{axis.path}.values", value, paths.CATEGORICAL[axis.path])
         if len(set(swept)) != len(swept):
-            raise InputError("axes", "name each parameter once", swept)
+            raise InputError("sweep.axis", "name each path once", swept)
         for axis in self.axes:  # (listed points may repeat values; grid axes may not)
             if len(set(axis.values)) != axis.size:
-                raise InputError(f"{axis.name}.values", "not repeat a value on a grid axis",
+                raise InputError(f"{axis.path}.values", "not repeat a value on a grid axis",
                                  list(axis.values))
-        for key, value in self.base:
-            if key in BASE_SWITCHES:
-                if key == "case.duration_s":
-                    checks.positive("base.case.duration_s", value)
-                elif key == "rigid":
-                    if not isinstance(value, bool):
-                        raise InputError("base.rigid", "be true or false", value)
-                elif value is not None and not isinstance(value, bool):
-                    raise InputError("base.gravity", "be true, false or absent", value)
-                continue
-            if key not in allowed:
-                raise InputError("base", f"name parameters of the {self.case} case",
-                                 key, _hint(key, allowed))
-            if key in swept:
-                raise InputError(f"base.{key}", "not also be swept", value)
-            if key == "cmq":
-                checks.one_of("base.cmq", value, CMQ_SETTINGS)
-            else:
-                checks.finite(f"base.{key}", value)
         if self.points:
             sizes = {axis.size for axis in self.points}
             if len(sizes) != 1:
-                raise InputError("points", "give every parameter the same number of values",
-                                 {axis.name: axis.size for axis in self.points})
-        given = set(swept) | {key for key, _ in self.base}
-        hats = [name in given for name in INTERFACE_HATS]
-        dims = [name in given for name in INTERFACE_DIMENSIONAL]
+                raise InputError("sweep.points", "give every path the same number of values",
+                                 {axis.path: axis.size for axis in self.points})
+        given = set(swept) | {f"interface.{key}" for key in self.tables.get("interface", {})}
+        hats = [path in given for path in paths.HAT_PATHS]
+        dims = [path in given for path in paths.DIMENSIONAL_PATHS]
         if any(hats) and any(dims):
-            raise InputError("interface", "use kappa_hat/eta_hat or interface.kappa_nm_per_rad"
-                             "/interface.eta_nms_per_rad, not both", sorted(given))
+            raise InputError("interface", "use kappa_hat/eta_hat or kappa_nm_per_rad/"
+                             "eta_nms_per_rad, not both (in the config or as axes)",
+                             sorted(given & set(paths.INTERFACE_PATHS)))
         if not (all(hats) or all(dims)):
             raise InputError("interface", "be given: kappa_hat and eta_hat (or the two "
-                             "dimensional values), in base or as axes", sorted(given))
-        if "cmq" not in given:
-            raise InputError("cmq", "be given (stable, neutral or unstable), in base or as "
-                             "an axis", "missing")
-        if "cmq" in given and any(f"{b}.aero.cmq_per_rad" in given for b in ("aeroshell", "iad")):
-            raise InputError("cmq", "not be combined with aero.cmq_per_rad", sorted(given))
-        if self.linear_only and not (all(hats) or all(dims)):
-            raise InputError("linear_only", "need an interface", sorted(given))
+                             "dimensional values), in the config's [interface] or as axes",
+                             sorted(given & set(paths.INTERFACE_PATHS)) or "missing")
+
+    # -- the configuration
+
+    @property
+    def tables(self) -> dict:
+        """The base run configuration (a fresh copy)."""
+        return json.loads(self.config)
+
+    @functools.cached_property
+    def explicit(self) -> dict:
+        """The base configuration with every preset expanded (:mod:`iadsim.paths`)."""
+        return paths.explicit_tables(self.tables)
+
+    @functools.cached_property
+    def known_paths(self) -> dict:
+        return paths.catalogue(self.explicit)
+
+    @property
+    def case_name(self) -> str:
+        return str(self.explicit["case"].get("name", "custom"))
+
+    @property
+    def interface_paths(self) -> tuple[str, str]:
+        """The two interface paths of this spec (hats or dimensional)."""
+        swept = {axis.path for axis in self.axes + self.points}
+        given = swept | {f"interface.{key}" for key in self.tables.get("interface", {})}
+        return paths.HAT_PATHS if paths.HAT_PATHS[0] in given else paths.DIMENSIONAL_PATHS
 
     # -- the grid
 
     @property
-    def base_dict(self) -> dict:
-        return dict(self.base)
-
-    @property
     def dims(self) -> tuple[str, ...]:
-        """Dimension names: ``point`` (if any) then the axes'."""
-        return (("point",) if self.points else ()) + tuple(
-            dimension_name(axis.name) for axis in self.axes)
+        """Dimension names: ``point`` (if any) then the axes' paths."""
+        return (("point",) if self.points else ()) + tuple(axis.path for axis in self.axes)
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -366,38 +357,31 @@ class SweepSpec:
         return int(np.prod(self.shape, dtype=np.int64)) if self.shape else 1
 
     def values_at(self, flat_index) -> dict[str, np.ndarray]:
-        """Every swept parameter's value at the flat (C-order) case indices."""
+        """Every swept path's value at the flat (C-order) case indices."""
         flat = np.asarray(flat_index, dtype=np.int64)
-        if self.shape:
-            where = np.unravel_index(flat, self.shape)
-        else:
-            where = ()
+        where = np.unravel_index(flat, self.shape) if self.shape else ()
         out = {}
-        position = 0
-        if self.points:
-            for axis in self.points:
-                out[axis.name] = np.asarray(axis.values, dtype=object if axis.name == "cmq"
-                                            else float)[where[0]]
-            position = 1
-        for offset, axis in enumerate(self.axes):
-            out[axis.name] = np.asarray(axis.values, dtype=object if axis.name == "cmq"
-                                        else float)[where[position + offset]]
+        for axis in self.points:
+            out[axis.path] = axis.array()[where[0]]
+        offset = 1 if self.points else 0
+        for i, axis in enumerate(self.axes):
+            out[axis.path] = axis.array()[where[offset + i]]
         return out
 
     # -- identity
 
     def to_dict(self) -> dict:
-        """A JSON/TOML-ready description (round-trips through :func:`from_dict`)."""
-        solver = dataclasses.asdict(self.solver)
-        return {
-            "case": self.case,
-            "base": {key: value for key, value in self.base if value is not None},
+        """A JSON/TOML-ready description (round-trips through :func:`from_dict`): the run
+        configuration's sections plus the ``sweep`` table."""
+        sweep = {
             "axis": [axis.to_dict() for axis in self.axes],
-            "points": {axis.name: list(axis.values) for axis in self.points},
-            "solver": {**solver, "chunk_size": self.chunk_size},
+            "points": {axis.path: list(axis.values) for axis in self.points},
+            "solver": dataclasses.asdict(self.solver),
+            "chunk_size": self.chunk_size,
             "fit": self.fit,
             "linear_only": self.linear_only,
         }
+        return {**self.tables, "sweep": sweep}
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
@@ -417,154 +401,107 @@ class SweepSpec:
         return dataclasses.replace(self, **changes)
 
 
-def _hint(name: str, allowed) -> str:
-    import difflib
-
-    close = difflib.get_close_matches(name, sorted(allowed), n=3)
-    return f"did you mean {', '.join(close)}?" if close else "see docs/sweeps.md"
-
-
 # ----------------------------------------------------------------------------- parsing
 
 
-def _flatten(table: dict, prefix: str = "") -> dict:
-    """Nested TOML tables to dotted keys: {'aeroshell': {'mass_kg': 1}} -> 'aeroshell.mass_kg'."""
-    out = {}
-    for key, value in table.items():
-        path = f"{prefix}.{key}" if prefix else key
-        if isinstance(value, dict):
-            out.update(_flatten(value, path))
-        else:
-            out[path] = value
-    return out
-
-
-AXIS_KEYS = ("name", "values", "lo", "hi", "n", "log", "scale")
-
-
-def axis_from_table(table: dict, name: str | None = None, where: str = "axis") -> Axis:
-    """An :class:`Axis` from ``{values = [...]}`` or ``{lo, hi, n, log}``."""
+def axis_from_table(table: dict, where: str = "sweep.axis") -> Axis:
+    """An :class:`Axis` from ``{path, values = [...]}`` or ``{path, lo, hi, n, log}``."""
     if not isinstance(table, dict):
         raise InputError(where, "be a table", table)
-    for key in table:
-        if key not in AXIS_KEYS:
-            raise InputError(f"{where}.{key}", f"be one of {', '.join(AXIS_KEYS)}", key)
-    name = table.get("name", name)
-    if name is None:
-        raise InputError(f"{where}.name", "be given", "missing")
-    if "name" in table and name != table["name"]:
-        raise InputError(f"{where}.name", f"match the table name {name!r}", table["name"])
+    checks.known_keys(table, AXIS_KEYS + ("scale",), where)
+    path = table.get("path")
+    if path is None:
+        raise InputError(f"{where}.path", "be given", "missing")
     log = table.get("log", False)
     if not isinstance(log, bool):
-        raise InputError(f"{name}.log", "be true or false", log)
+        raise InputError(f"{path}.log", "be true or false", log)
     if "values" in table:
         extra = [key for key in ("lo", "hi", "n") if key in table]
         if extra:
-            raise InputError(f"{name}", "give values or lo/hi/n, not both", extra)
+            raise InputError(path, "give values or lo/hi/n, not both", extra)
         values = table["values"]
         if not isinstance(values, list):
-            raise InputError(f"{name}.values", "be a list", values)
-        return Axis(name, tuple(values), "log" if log else table.get("scale", "list"))
+            raise InputError(f"{path}.values", "be a list", values)
+        return Axis(path, tuple(values), "log" if log else table.get("scale", "list"))
     missing = [key for key in ("lo", "hi", "n") if key not in table]
     if missing:
-        raise InputError(f"{name}", "give values, or lo, hi and n", f"missing {missing}")
+        raise InputError(path, "give values, or lo, hi and n", f"missing {missing}")
     make = Axis.log if log else Axis.linear
-    return make(name, table["lo"], table["hi"], table["n"])
+    return make(path, table["lo"], table["hi"], table["n"])
 
 
-TOP_KEYS = ("case", "base", "axis", "axes", "points", "solver", "fit", "linear_only")
-
-
-def from_dict(tables: dict) -> SweepSpec:
-    """Validate parsed TOML tables (or :meth:`SweepSpec.to_dict` output) into a spec."""
+def split_tables(tables: dict) -> tuple[dict, dict]:
+    """(run configuration, sweep table) of a parsed spec file."""
     if not isinstance(tables, dict):
         raise InputError("sweep", "be a table", tables)
-    for key in tables:
-        if key not in TOP_KEYS:
-            raise InputError(key, f"be one of {', '.join(TOP_KEYS)}", key)
-    base_table = tables.get("base", {})
-    if not isinstance(base_table, dict):
-        raise InputError("base", "be a table", base_table)
-    base = _flatten(base_table)
-    case = tables.get("case", base.pop("case", None))
-    if "case" in base:
-        if base["case"] != case:
-            raise InputError("base.case", f"agree with case = {case!r}", base["case"])
-        base.pop("case")
-    if case is None:
-        raise InputError("case", f"be given ({', '.join(presets.CASES)})", "missing")
-    axes = []
-    listed = tables.get("axis", [])
+    run = {key: value for key, value in tables.items() if key != "sweep"}
+    sweep = tables.get("sweep", {})
+    if not isinstance(sweep, dict):
+        raise InputError("sweep", "be a table", sweep)
+    checks.known_keys(sweep, SWEEP_KEYS, "sweep")
+    checks.known_keys(run, config.SECTIONS, "config")
+    return run, sweep
+
+
+def options_from_table(sweep: dict) -> dict:
+    """The SweepSpec keyword arguments of a ``[sweep]`` table."""
+    listed = sweep.get("axis", [])
     if not isinstance(listed, list):
-        raise InputError("axis", "be an array of tables ([[axis]])", listed)
-    for i, table in enumerate(listed):
-        axes.append(axis_from_table(table, where=f"axis[{i}]"))
-    named = tables.get("axes", {})
-    if not isinstance(named, dict):
-        raise InputError("axes", "be a table of axes ([axes.<name>])", named)
-    for key, table in _axes_tables(named).items():
-        axes.append(axis_from_table(table, name=key, where=f"axes.{key}"))
-    points_table = tables.get("points", {})
+        raise InputError("sweep.axis", "be an array of tables ([[sweep.axis]])", listed)
+    axes = tuple(axis_from_table(table, f"sweep.axis[{i}]") for i, table in enumerate(listed))
+    points_table = sweep.get("points", {})
     if not isinstance(points_table, dict):
-        raise InputError("points", "be a table of equal-length lists", points_table)
+        raise InputError("sweep.points", "be a table of equal-length lists", points_table)
     points = []
-    for key, values in _flatten(points_table).items():
+    for path, values in paths.leaves(points_table).items():
         if not isinstance(values, list):
-            raise InputError(f"points.{key}", "be a list", values)
-        points.append(Axis(key, tuple(values), "list"))
-    solver_table = dict(tables.get("solver", {}))
-    if not isinstance(solver_table, dict):
-        raise InputError("solver", "be a table", solver_table)
-    for key in solver_table:
-        if key not in SOLVER_KEYS:
-            raise InputError(f"solver.{key}", f"be one of {', '.join(SOLVER_KEYS)}", key)
-    chunk_size = solver_table.pop("chunk_size", DEFAULT_CHUNK_SIZE)
+            raise InputError(f"sweep.points.{path}", "be a list", values)
+        points.append(Axis(path, tuple(values), "list"))
+    solver_table = sweep.get("solver", {})
+    checks.known_keys(solver_table, tuple(f.name for f in dataclasses.fields(BackendOptions)),
+                      "sweep.solver")
     try:
         solver = BackendOptions(**solver_table)
     except InputError as error:
-        raise error.within("solver") from None
-    except TypeError as error:
-        raise InputError("solver", "hold valid settings", str(error)) from None
-    return SweepSpec(case=case, axes=tuple(axes), base=base, points=tuple(points),
-                     solver=solver, chunk_size=chunk_size, fit=tables.get("fit", True),
-                     linear_only=tables.get("linear_only", False))
+        raise error.within("sweep.solver") from None
+    return {"axes": axes, "points": tuple(points), "solver": solver,
+            "chunk_size": sweep.get("chunk_size", DEFAULT_CHUNK_SIZE),
+            "fit": sweep.get("fit", True), "linear_only": sweep.get("linear_only", False)}
 
 
-def _axes_tables(named: dict) -> dict:
-    """``[axes.<name>]`` tables; a dotted name may arrive nested ([axes.aeroshell.mass_kg])."""
+def from_dict(tables: dict, base_dir: Path | str | None = None) -> SweepSpec:
+    """Validate parsed TOML tables (or :meth:`SweepSpec.to_dict` output) into a spec.
+    Relative file paths of the configuration are taken from ``base_dir``."""
+    run, sweep = split_tables(tables)
+    if base_dir is not None:
+        run = absolute_files(run, Path(base_dir))
+    return SweepSpec(config=run, **options_from_table(sweep))
+
+
+def absolute_files(tables: dict, base_dir: Path) -> dict:
+    """Every relative ``file`` value made absolute against ``base_dir``."""
     out = {}
-
-    def walk(table, prefix):
-        if any(key in AXIS_KEYS for key in table) or not table:
-            out[prefix] = table
-            return
-        for key, value in table.items():
-            if not isinstance(value, dict):
-                raise InputError(f"axes.{prefix}.{key}" if prefix else f"axes.{key}",
-                                 "be an axis table", value)
-            walk(value, f"{prefix}.{key}" if prefix else key)
-
-    for key, value in named.items():
-        if not isinstance(value, dict):
-            raise InputError(f"axes.{key}", "be an axis table", value)
-        walk(value, key)
+    for key, value in tables.items():
+        if isinstance(value, dict):
+            out[key] = absolute_files(value, base_dir)
+        elif key == "file" and isinstance(value, str) and not Path(value).is_absolute():
+            out[key] = str((base_dir / value).resolve())
+        else:
+            out[key] = copy.deepcopy(value)
     return out
 
 
 def load(path: Path | str) -> SweepSpec:
-    """Read a sweep spec TOML file."""
+    """Read a sweep spec TOML file (a run configuration plus ``[sweep]``)."""
     path = Path(path)
-    try:
-        with path.open("rb") as handle:
-            tables = tomllib.load(handle)
-    except tomllib.TOMLDecodeError as error:
-        raise InputError(str(path), "be valid TOML", str(error)) from None
-    return from_dict(tables)
+    tables = config.read_toml(path)
+    return from_dict(tables, path.resolve().parent)
 
 
 def from_json(text: str) -> SweepSpec:
     return from_dict(json.loads(text))
 
 
-__all__ = ["Axis", "SweepSpec", "from_dict", "from_json", "load", "parameter_paths",
-           "parse_range", "dimension_name", "parameter_attributes"]
+__all__ = ["Axis", "SweepSpec", "absolute_files", "axis_from_table", "from_dict",
+           "from_json", "load", "options_from_table", "parameter_attributes", "parse_axis",
+           "parse_range", "parse_value", "split_tables"]
