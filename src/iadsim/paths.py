@@ -102,6 +102,8 @@ def explicit_tables(tables: dict) -> dict:
         out["environment"] = merge(expanded, environment)
     vehicle = dict(out.get("vehicle", {"preset": "paper"}))
     vehicle_name = vehicle.pop("preset", None)
+    if vehicle_name is None and not ({"aeroshell", "iad"} & set(vehicle)):
+        vehicle_name = "paper"  # settings over the default vehicle
     vehicle.setdefault("cmq", "neutral")  # the reader's setting when none is given
     vehicle.setdefault("rigid", False)
     bodies = vehicle_preset_tables(vehicle_name) if vehicle_name else {}

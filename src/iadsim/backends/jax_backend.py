@@ -28,11 +28,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
 from functools import lru_cache, partial
 from typing import ClassVar
 
-import jax
+# Equinox's runtime checks as NaN, not host callbacks: programs stay exportable and
+# cacheable (iadsim.backends.program_cache).  Read when equinox is imported (by diffrax).
+os.environ.setdefault("EQX_ON_ERROR", "nan")
+
+import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
@@ -51,11 +56,14 @@ from iadsim.backends import (  # noqa: E402
     TERMINATIONS,
     BackendOptions,
     output_times,
+    program_cache,  # noqa: E402
 )
 from iadsim.constants import DEG  # noqa: E402
 from iadsim.dynamics import EquationsOfMotion, flow_at_c  # noqa: E402
 from iadsim.errors import InputError  # noqa: E402
 from iadsim.vehicle import Interface  # noqa: E402
+
+program_cache.enable()
 
 # ----------------------------------------------------------------------------- pytrees
 
@@ -629,6 +637,23 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
     return times, jax.jit(run)
 
 
+@lru_cache(maxsize=16)
+def _flat_program(structure: Structure, solver_name: str, options: BackendOptions, treedef,
+                  signature: tuple):
+    """The batch program of :func:`_compiled` as a function of the flat leaves, exported once
+    per (structure, solver, options, layout, shapes) for every process
+    (:mod:`iadsim.backends.program_cache`)."""
+    times, run = _compiled(structure, solver_name, options)
+
+    def flat(*arrays):
+        eom = jax.tree_util.tree_unflatten(treedef, arrays[:-3])
+        return run(eom, *arrays[-3:])
+
+    specs = [jax.ShapeDtypeStruct(shape, np.dtype(dtype)) for shape, dtype in signature]
+    return times, program_cache.exported("solve-batch", flat, specs, structure, solver_name,
+                                         options, str(treedef))
+
+
 def _result_messages() -> dict[int, str]:
     """diffrax (and optimistix, lineax) result messages by code."""
     return {index: message.split("\n")[0] for index, message in
@@ -644,9 +669,12 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     unaffected.
     """
     checks.one_of("solver_name", solver_name, EXPLICIT + IMPLICIT)
-    times, run = _compiled(batch.structure, solver_name, options)
-    out = run(batch.eom, jnp.asarray(batch.y0), jnp.asarray(batch.stop_mach),
-              jnp.asarray(batch.alpha_limit_rad))
+    leaves, treedef = jax.tree_util.tree_flatten(batch.eom)
+    arrays = [jnp.asarray(a) for a in (*leaves, batch.y0, batch.stop_mach,
+                                       batch.alpha_limit_rad)]
+    signature = tuple((tuple(a.shape), a.dtype.str) for a in arrays)
+    times, run = _flat_program(batch.structure, solver_name, options, treedef, signature)
+    out = run(*arrays)
     alpha, used, t_final, y_final, termination, result, steps, rejected = (
         np.asarray(x) for x in out)
     # (segments, cases, points) -> (cases, grid after t = 0), then prepend alpha(0).

@@ -52,23 +52,30 @@ def compute(root: Path, grid: Grid, show_progress: bool = True,
             workers: int | None = None) -> dict:
     """Run (or resume) every sweep; returns name -> (dataset, summary).
 
-    ``workers=1`` computes in this process, where the compiled batch programs are shared
-    by every sweep of the same case (the quick grid is dominated by compilation)."""
+    All sweeps run in one pool of worker processes (``workers``; default one per core;
+    1: this process), so each worker traces and compiles each program once for the whole
+    reproduction, not once per map."""
     from iadsim.sweep import run_sweep
+    from iadsim.sweep.distributed import make_runner
 
     out = {}
-    for name in SWEEPS:
-        spec = sweep_spec(name, grid)
-        with tqdm(total=spec.size, desc=name, unit="case", disable=not show_progress,
-                  leave=True) as bar:
-            def progress(done, total, bar=bar):
-                bar.total = total
-                bar.n = done
-                bar.refresh()
+    runner = make_runner(workers)
+    try:
+        for name in SWEEPS:
+            spec = sweep_spec(name, grid)
+            with tqdm(total=spec.size, desc=name, unit="case", disable=not show_progress,
+                      leave=True) as bar:
+                def progress(done, total, bar=bar):
+                    bar.total = total
+                    bar.n = done
+                    bar.refresh()
 
-            dataset, summary = run_sweep(spec, root / "data" / f"{name}.nc", progress=progress,
-                                         workers=workers)
-        out[name] = (dataset, summary)
+                out[name] = run_sweep(spec, root / "data" / f"{name}.nc", progress=progress,
+                                      runner=runner)
+    except BaseException:
+        runner.close(cancel=True)
+        raise
+    runner.close()
     return out
 
 

@@ -325,7 +325,7 @@ def _resolve_plan(spec: SweepSpec, store: ChunkStore | None):
 def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
               store_directory: Path | str | None = None, workers: int | None = None,
               scheduler: str | None = None, cluster_workers: int | None = None, client=None,
-              progress: Callable[[int, int], None] | None = None,
+              runner=None, progress: Callable[[int, int], None] | None = None,
               stop_after_chunks: int | None = None):
     """Compute a sweep (resuming from its store) and return ``(dataset, summary)``.
 
@@ -341,6 +341,9 @@ def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
         Where chunks run (:func:`iadsim.sweep.distributed.make_runner`): local processes
         (default one per core), a dask scheduler address, a local dask cluster of N
         workers, or an existing ``distributed.Client``.
+    runner
+        An open runner to use instead (not closed here): several sweeps in one pool keep
+        the programs its workers compiled (``iadsim reproduce``).
     progress
         Called as ``progress(cases_done, cases_total)`` at the start and after each chunk.
     stop_after_chunks
@@ -359,12 +362,12 @@ def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
     store = ChunkStore(store_directory, spec.content_hash()) if store_directory else None
     with store.locked() if store else contextlib.nullcontext():
         return _run_chunks(spec, output, store, started, workers=workers, scheduler=scheduler,
-                           cluster_workers=cluster_workers, client=client, progress=progress,
-                           stop_after_chunks=stop_after_chunks)
+                           cluster_workers=cluster_workers, client=client, runner=runner,
+                           progress=progress, stop_after_chunks=stop_after_chunks)
 
 
 def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_workers, client,
-                progress, stop_after_chunks):
+                runner, progress, stop_after_chunks):
     """:func:`run_sweep` of a chunked (not linear-only) spec, its store held."""
     from iadsim.sweep.distributed import make_runner
 
@@ -380,8 +383,10 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
         progress(resumed, spec.size)
     computed = 0
     if missing:
-        runner = make_runner(workers if len(missing) > 1 else 1, scheduler, cluster_workers,
-                             client)
+        own = runner is None
+        if own:
+            runner = make_runner(workers if len(missing) > 1 else 1, scheduler,
+                                 cluster_workers, client)
         runner_name = runner.name
         spec_json = spec.to_json()
         submitted, chunk_of = [], {}
@@ -401,9 +406,11 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
                 if progress:
                     progress(resumed + computed, spec.size)
         except BaseException:
-            runner.close(cancel=True)
+            if own:
+                runner.close(cancel=True)
             raise
-        runner.close()
+        if own:
+            runner.close()
     else:
         runner_name = "none"
     complete = resumed + computed == spec.size

@@ -1,0 +1,116 @@
+"""Compiled programs kept across processes: ``jax.export`` plus JAX's compilation cache.
+
+Tracing diffrax's loops costs most of a batch program's first call, and every new process
+(a sweep worker, a second ``iadsim sweep``) would pay it again.  A program is therefore
+exported once (``jax.export``: the traced StableHLO, serialised) into the cache folder,
+keyed by everything that shapes it -- the package, JAX and diffrax versions, the function's
+name and static settings, the pytree layout and the shapes and dtypes of its inputs -- and a
+later process deserialises it instead of tracing.  JAX's persistent compilation cache (same
+folder) then turns the XLA compilation of the deserialised module into a cache hit.
+
+Both need programs without host callbacks: equinox's runtime checks (``eqx.error_if``,
+used inside diffrax) are host callbacks unless ``EQX_ON_ERROR=nan``, which the backend sets
+before importing diffrax (a failed check then yields NaN, which the backend reports as a
+failed case; with ``throw=False`` diffrax raises nothing anyway).  A program that still
+cannot be exported is compiled in-process as before.
+
+The folder is ``$IADSIM_CACHE_DIR`` or ``~/.cache/iadsim``; ``IADSIM_CACHE_DIR=off`` turns
+both caches off.  Entries are written atomically (temporary file, then ``os.replace``), so
+two workers exporting the same program at once leave one whole entry.  Importing this
+module does not import JAX; :func:`enable` (called by the backend) configures it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+#: Environment variable naming the cache folder ("off": no cache).
+ENVIRONMENT_VARIABLE = "IADSIM_CACHE_DIR"
+
+
+def directory() -> Path | None:
+    """The cache folder, or None when caching is off."""
+    value = os.environ.get(ENVIRONMENT_VARIABLE, "")
+    if value.lower() == "off":
+        return None
+    return Path(value) if value else Path.home() / ".cache" / "iadsim"
+
+
+def enable() -> None:
+    """Point JAX's persistent compilation cache at the folder (every program, any size)."""
+    import jax
+
+    folder = directory()
+    if folder is None:
+        return
+    folder.mkdir(parents=True, exist_ok=True)
+    jax.config.update("jax_compilation_cache_dir", str(folder / "xla"))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def key(*parts) -> str:
+    """A file name from the reprs of ``parts`` and the versions that shape a program."""
+    import diffrax
+    import jax
+
+    from iadsim import __version__
+
+    text = repr((__version__, jax.__version__, diffrax.__version__, *parts))
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def exported(name: str, function, specs, *settings):
+    """``function`` (a flat function of arrays) traced once and kept as an exported program.
+
+    Parameters
+    ----------
+    name
+        What the program is (part of the key).
+    function
+        A pure function of arrays (no pytrees of custom classes).
+    specs
+        ``jax.ShapeDtypeStruct`` of each argument.
+    settings
+        Everything else that shapes the program (part of the key; ``repr`` must be stable).
+
+    Returns
+    -------
+    A callable with ``function``'s signature: the deserialised program, or
+    ``jax.jit(function)`` when the cache is off or the program cannot be exported.
+    """
+    import jax
+    from jax import export
+
+    folder = directory()
+    if folder is None:
+        return jax.jit(function)
+    specs = tuple(specs)
+    path = folder / "programs" / f"{name}-{key(name, settings, specs)}.bin"
+    if path.exists():
+        try:
+            return jax.jit(export.deserialize(bytearray(path.read_bytes())).call)
+        except Exception:  # noqa: BLE001 -- a damaged or foreign entry: export it again
+            path.unlink(missing_ok=True)
+    try:
+        program = export.export(jax.jit(function))(*specs)
+        data = program.serialize()
+    except NotImplementedError:  # e.g. host callbacks: compile in this process
+        return jax.jit(function)
+    _write_atomic(path, data)
+    return jax.jit(program.call)
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            stream.write(data)
+        os.replace(temp, path)
+    finally:
+        if os.path.exists(temp):
+            os.unlink(temp)
