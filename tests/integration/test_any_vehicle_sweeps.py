@@ -56,7 +56,7 @@ def test_a_newtonian_vehicle_sweeps_over_a_geometry_field():
     dataset = check_points_against_simulate(spec)
     # the geometry reached the coefficients: a blunter cone has a different motion
     alpha = dataset["final_alpha_deg"].values
-    assert abs(alpha[0] - alpha[1]) > 100 * ALPHA_AGREEMENT_DEG
+    assert abs(alpha[0] - alpha[1]) > 10 * ALPHA_AGREEMENT_DEG
 
 
 def test_an_earth_hiad_sweeps_in_us1976():

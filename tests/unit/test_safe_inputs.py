@@ -152,8 +152,8 @@ def test_code_in_a_sweep_spec_value_is_a_string_and_is_rejected(tmp_path, monkey
 
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "sweep.toml"
-    path.write_text(f'case = "constant-velocity"\n[base]\ncmq = "stable"\neta_hat = "{CODE}"\n'
-                    '[axes.kappa_hat]\nvalues = [1.0, 2.0]\n')
+    path.write_text(f'[case]\npreset = "constant-velocity"\n[interface]\neta_hat = "{CODE}"\n'
+                    '[[sweep.axis]]\npath = "interface.kappa_hat"\nvalues = [1.0, 2.0]\n')
     with pytest.raises(InputError, match="eta_hat"):
         sweep_spec.load(path)
     assert not (tmp_path / "PWNED").exists()

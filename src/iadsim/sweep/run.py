@@ -162,8 +162,6 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
         out[name][row] = getattr(fit, name)
     out["fit_accepted"][row] = bool(fit.accepted)
     out["fit_reason"][row] = fit.reason
-    if time_s.size:
-        out["max_abs_alpha_deg"][row] = float(np.max(np.abs(alpha_deg)))
     if time_s.size >= 3:
         regime = classify_regime(time_s, alpha_deg, termination)
         out["regime"][row] = regime.regime
@@ -234,8 +232,9 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
         state = result.final_state[row]
         out["final_mach"][row] = _final_mach(group, state)
         out["final_alpha_deg"][row] = math.degrees(math.atan2(state[1], state[0]))
+        time_s, alpha_deg = result.series(row)
+        out["max_abs_alpha_deg"][row] = float(np.max(np.abs(alpha_deg)))
         if spec.fit:
-            time_s, alpha_deg = result.series(row)
             _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row)
     return out
 

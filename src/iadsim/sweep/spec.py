@@ -312,6 +312,9 @@ class SweepSpec:
             raise InputError("interface", "be given: kappa_hat and eta_hat (or the two "
                              "dimensional values), in the config's [interface] or as axes",
                              sorted(given & set(paths.INTERFACE_PATHS)) or "missing")
+        # The configuration itself, read as simulate reads it, at the grid's first point.
+        first = {path: values[0] for path, values in self.values_at([0]).items()}
+        config.from_dict(paths.apply(self.explicit, first))
 
     # -- the configuration
 
