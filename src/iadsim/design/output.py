@@ -1,0 +1,224 @@
+"""Design answers as JSON, CSV (units in the header) and text, and the boundary figure.
+
+Plotting functions take an ``ax`` and return it (no pyplot state); ``save_figure`` uses the
+Agg canvas directly.
+"""
+
+import csv
+import io
+import json
+import math
+
+import numpy as np
+
+BOUNDARY_COLUMNS = (("reference", None), ("branch", None), ("kind", None),
+                    ("kappa_hat", "1"), ("eta_hat", "1"), ("kappa_nm_per_rad", "N m/rad"),
+                    ("eta_nms_per_rad", "N m s/rad"), ("decay_per_s", "1/s"),
+                    ("omega_rad_s", "rad/s"), ("damping_ratio", "1"), ("residual", None))
+POINT_UNITS = {"kappa_hat": "1", "eta_hat": "1", "kappa_nm_per_rad": "N m/rad",
+               "eta_nms_per_rad": "N m s/rad", "decay_per_s": "1/s", "omega_rad_s": "rad/s",
+               "damping_ratio": "1", "residual": "1/s (decay margin) or 1 (damping ratio)"}
+
+
+def _clean(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.generic):
+        return _clean(value.item())
+    return value
+
+
+def boundary_rows(boundaries: list) -> list[dict]:
+    """One dict per boundary point (every reference), with the dimensional interface."""
+    rows = []
+    for boundary, affine in boundaries:
+        for point in boundary.points:
+            kappa, eta = affine.interface(point.kappa_hat, point.eta_hat)
+            rows.append({"reference": boundary.reference, **point.as_dict(),
+                         "kappa_nm_per_rad": float(kappa), "eta_nms_per_rad": float(eta)})
+    return rows
+
+
+def boundary_document(boundaries: list, wall_time_s: float | None = None) -> dict:
+    """The JSON object of ``iadsim design boundary``: ``points`` plus branches and units."""
+    first = boundaries[0][0]
+    branches = [{"reference": b.reference, "kind": br.kind, "points": len(br.points),
+                 "on_boundary": sum(p.on_boundary for p in br.points), "ends": list(br.ends),
+                 "closed": br.closed} for b, _ in boundaries for br in b.branches]
+    document = {
+        "query": "boundary",
+        "margin": {"kind": first.margin.kind, "value": first.margin.value,
+                   "label": first.margin.label},
+        "box": {"kappa_hat": list(first.box.kappa_hat), "eta_hat": list(first.box.eta_hat)},
+        "references": [b.reference for b, _ in boundaries],
+        "points": boundary_rows(boundaries),
+        "branches": branches,
+        "units": POINT_UNITS,
+        "message": boundary_message(boundaries),
+    }
+    if wall_time_s is not None:
+        document["wall_time_s"] = wall_time_s
+    return _clean(document)
+
+
+def boundary_message(boundaries: list) -> str:
+    parts = []
+    for boundary, _ in boundaries:
+        dynamic, static = len(boundary.of_kind("dynamic")), len(boundary.of_kind("static"))
+        text = (f"{boundary.reference}: {len(boundary.branches)} branch(es), {dynamic} dynamic "
+                f"({boundary.margin.label}) and {static} static points in "
+                f"{boundary.box.describe()}")
+        if not boundary.points:
+            text = (f"{boundary.reference}: no boundary in {boundary.box.describe()} (the "
+                    f"margin {boundary.margin.label} is met everywhere or nowhere)")
+        parts.append(text)
+    return "; ".join(parts)
+
+
+def to_json(document: dict) -> str:
+    return json.dumps(_clean(document), indent=2)
+
+
+def to_csv(rows: list[dict], columns=None) -> str:
+    """CSV with a units row folded into the header: ``name [unit]``."""
+    if columns is None:
+        columns = [(name, None) for name in (rows[0].keys() if rows else ())]
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow([f"{name} [{unit}]" if unit else name for name, unit in columns])
+    for row in rows:
+        writer.writerow(["" if row.get(name) is None else row.get(name)
+                         for name, _ in columns])
+    return buffer.getvalue()
+
+
+def boundary_text(document: dict) -> str:
+    lines = [document["message"]]
+    lines.append(f"{'reference':>28} {'kind':>8} {'kappa_hat':>12} {'eta_hat':>10} "
+                 f"{'B [1/s]':>11} {'omega [rad/s]':>13}")
+    for row in document["points"]:
+        lines.append(f"{row['reference'][:28]:>28} {row['kind']:>8} {row['kappa_hat']:12.6g} "
+                     f"{row['eta_hat']:10.5g} {row['decay_per_s']:11.3e} "
+                     f"{row['omega_rad_s']:13.5g}")
+    return "\n".join(lines)
+
+
+def answer_text(document: dict) -> str:
+    return document["message"]
+
+
+def sensitivity_rows(sensitivities) -> list[dict]:
+    return [_clean(s.as_dict()) for s in sensitivities]
+
+
+SENSITIVITY_COLUMNS = (("parameter", None), ("value", "unit of p"), ("unit", None),
+                       ("dkappa_hat_dp", "1/unit"), ("dkappa_nm_per_rad_dp", "N m/rad/unit"),
+                       ("elasticity", "1"), ("scale", "unit"), ("scale_note", None),
+                       ("finite_difference", "1/unit"))
+
+
+def sensitivity_text(header: str, sensitivities) -> str:
+    lines = [header, f"{'rank':>4} {'parameter':<28} {'value':>10} {'unit':<7} "
+             f"{'dkappa_hat/dp':>14} {'dkappa/dp [N m/rad per unit]':>28} {'elasticity':>10} "
+             f"{'FD check':>14}"]
+    for rank, s in enumerate(sensitivities, start=1):
+        fd = "" if s.finite_difference is None else f"{s.finite_difference:14.6g}"
+        lines.append(f"{rank:>4} {s.parameter:<28} {s.value:10.4g} {s.unit:<7} "
+                     f"{s.dkappa_hat_dp:14.6g} {s.dkappa_nm_per_rad_dp:28.6g} "
+                     f"{s.elasticity:10.4g} {fd}")
+    lines.append("elasticity = (scale / kappa_hat) d kappa_hat / dp, scale = |p| (or the "
+                 "stated scale where p = 0); ranked by |elasticity|.")
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- figure
+
+
+def _segments(branch):
+    """Runs of consecutive on-boundary points of a branch."""
+    run = []
+    for point in branch.points:
+        if point.on_boundary:
+            run.append(point)
+        elif run:
+            yield run
+            run = []
+    if run:
+        yield run
+
+
+def plot_boundaries(ax, boundaries, labels=True):
+    """Draw each boundary (dynamic solid, static dashed) in the (kappa_hat, eta_hat) plane."""
+    colours = {"dynamic": "black", "static": "tab:red"}
+    styles = {"dynamic": "-", "static": "--"}
+    seen = set()
+    for boundary in boundaries:
+        for branch in boundary.branches:
+            for run in _segments(branch):
+                key = (branch.kind, boundary.reference)
+                label = None
+                if labels and key not in seen:
+                    name = (boundary.margin.label if branch.kind == "dynamic"
+                            else "real root = 0")
+                    label = f"{branch.kind}: {name}" + (
+                        f" ({boundary.reference})" if len(boundaries) > 1 else "")
+                    seen.add(key)
+                ax.plot([p.kappa_hat for p in run], [p.eta_hat for p in run],
+                        styles[branch.kind], color=colours[branch.kind], lw=1.6, label=label)
+    box = boundaries[0].box
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(*box.kappa_hat)
+    ax.set_ylim(*box.eta_hat)
+    ax.set_xlabel(r"$\hat\kappa$")
+    ax.set_ylabel(r"$\hat\eta$")
+    if seen:
+        ax.legend(loc="lower left", fontsize=8)
+    return ax
+
+
+def plot_map(ax, kappa_hat, eta_hat, values, label: str):
+    """A sweep map (eta_hat rows x kappa_hat columns) of B, diverging about 0."""
+    finite = np.abs(values[np.isfinite(values)])
+    limit = float(np.percentile(finite, 98)) if finite.size else 1.0
+    mesh = ax.pcolormesh(kappa_hat, eta_hat, values, cmap="RdBu_r", vmin=-limit, vmax=limit,
+                         shading="nearest")
+    ax.figure.colorbar(mesh, ax=ax, label=label)
+    return ax
+
+
+def map_values(dataset):
+    """(kappa_hat, eta_hat, values, name) of a sweep dataset: fitted B, else linear B."""
+    for name in ("b_long_per_s", "linear_decay_per_s"):
+        if name in dataset:
+            values = np.asarray(dataset[name].transpose("eta_hat", "kappa_hat").values,
+                                dtype=float)
+            return (np.asarray(dataset["kappa_hat"].values),
+                    np.asarray(dataset["eta_hat"].values), values, name)
+    from iadsim.errors import InputError
+
+    raise InputError("map", "hold b_long_per_s or linear_decay_per_s over eta_hat, "
+                     "kappa_hat (an iadsim sweep dataset)", sorted(dataset.data_vars))
+
+
+def save_figure(path, boundaries, dataset=None, title: str = ""):
+    """Write the boundaries (over the sweep map when ``dataset`` is given) to ``path``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    figure = Figure(figsize=(7.0, 4.8))
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot(1, 1, 1)
+    if dataset is not None:
+        k, e, values, name = map_values(dataset)
+        plot_map(ax, k, e, values, f"{name} [1/s]")
+    plot_boundaries(ax, boundaries)
+    if title:
+        ax.set_title(title, fontsize=9)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    return path

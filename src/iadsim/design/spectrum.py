@@ -1,0 +1,159 @@
+"""Eigenvalues of the affine Jacobian, the margins, and eigenvalue derivatives.
+
+A margin turns the least-damped mode into one scalar g, positive where the requirement
+is broken: g = Re(lambda) - B_req for a required decay rate, or g = zeta_req - zeta for a
+required damping ratio (zeta = -Re lambda / |lambda|).  The derivatives of a simple
+eigenvalue come from its left and right eigenvectors: d lambda = u^H dJ v / (u^H v); with
+the rows of V^-1 as left eigenvectors u^H v = 1.  See docs/design.md.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from iadsim import checks
+from iadsim.analysis.modes import classify_shape
+from iadsim.errors import InputError
+
+MARGIN_KINDS = ("decay", "damping-ratio")
+#: Largest accepted required decay rate magnitude [1/s] (the pitch modes decay at <~10 /s).
+MAX_MARGIN_B_PER_S = 100.0
+#: |Im lambda| below this fraction of the spectral radius is a real (aperiodic) root.
+REAL_TOLERANCE = 1e-10
+#: Mode kinds that are not pitch modes of the pair (slow speed and path drift of a flight).
+DRIFT_KINDS = ("speed", "path")
+#: Coordinates of the hinge problem proper: with only these, every mode is a pitch mode.
+PITCH_COORDINATES = {"alpha_rad", "q_rad_s", "q_iad_rad_s", "delta_theta_rad"}
+
+
+@dataclass(frozen=True)
+class Margin:
+    """A requirement on the least-damped oscillatory mode.
+
+    Attributes
+    ----------
+    kind
+        'decay': Re lambda <= ``value`` [1/s] (B <= B_req, B_req <= 0); 'damping-ratio':
+        zeta >= ``value`` (0 <= zeta_req < 1).
+    value
+        B_req [1/s] or zeta_req [1].
+    """
+
+    kind: str = "decay"
+    value: float = 0.0
+
+    def __post_init__(self) -> None:
+        checks.one_of("margin.kind", self.kind, MARGIN_KINDS)
+        if self.kind == "decay":
+            checks.in_range("margin_b", self.value, -MAX_MARGIN_B_PER_S, 0.0)
+        else:
+            number = checks.finite("margin_zeta", self.value)
+            if not 0.0 <= number < 1.0:
+                raise InputError("margin_zeta", "lie in [0, 1) (a damping ratio)", self.value)
+
+    @classmethod
+    def from_options(cls, margin_b: float | None = None,
+                     margin_zeta: float | None = None) -> "Margin":
+        if margin_b is not None and margin_zeta is not None:
+            raise InputError("margin", "be one of --margin-b or --margin-zeta, not both",
+                             {"margin_b": margin_b, "margin_zeta": margin_zeta})
+        if margin_zeta is not None:
+            return cls("damping-ratio", margin_zeta)
+        return cls("decay", 0.0 if margin_b is None else margin_b)
+
+    @property
+    def label(self) -> str:
+        if self.kind == "decay":
+            return f"B = {self.value:g} 1/s"
+        return f"zeta = {self.value:g}"
+
+    @property
+    def tolerance(self) -> float:
+        """Newton tolerance on g: 1e-10 (1/s, or of zeta), inside the required 1e-9."""
+        return 1e-10
+
+    def excess(self, eigenvalue: complex) -> float:
+        """g: positive where the mode breaks the requirement."""
+        if self.kind == "decay":
+            return eigenvalue.real - self.value
+        return self.value + eigenvalue.real / abs(eigenvalue)
+
+    def excess_derivative(self, eigenvalue: complex, d_eigenvalue: complex) -> float:
+        if self.kind == "decay":
+            return d_eigenvalue.real
+        a, b, size = eigenvalue.real, eigenvalue.imag, abs(eigenvalue)
+        return d_eigenvalue.real / size - a * (a * d_eigenvalue.real
+                                               + b * d_eigenvalue.imag) / size**3
+
+
+#: The static boundary: a real root crossing zero (g = lambda, target 0).
+STATIC = Margin("decay", 0.0)
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """Eigen-decomposition of J at one (kappa_hat, eta_hat)."""
+
+    kappa_hat: float
+    eta_hat: float
+    values: np.ndarray
+    vectors: np.ndarray
+    left: np.ndarray  # rows: left eigenvectors with left[i] @ vectors[:, i] = 1
+    pitch: np.ndarray  # bool: a pitch mode of the pair (not speed / path drift)
+
+    def oscillatory(self) -> np.ndarray:
+        scale = max(float(np.abs(self.values).max()), 1.0)
+        return self.values.imag > REAL_TOLERANCE * scale
+
+    def real_roots(self) -> np.ndarray:
+        scale = max(float(np.abs(self.values).max()), 1.0)
+        return np.abs(self.values.imag) <= REAL_TOLERANCE * scale
+
+    def least_damped(self, margin: Margin) -> int | None:
+        """Index of the oscillatory pitch mode with the largest g (None: none oscillates)."""
+        candidates = np.flatnonzero(self.oscillatory() & self.pitch)
+        if not candidates.size:
+            return None
+        return int(max(candidates, key=lambda i: margin.excess(complex(self.values[i]))))
+
+    def statically_unstable(self) -> bool:
+        """A real pitch root with positive real part (divergence)."""
+        scale = max(float(np.abs(self.values).max()), 1.0)
+        mask = self.real_roots() & self.pitch & (self.values.real > REAL_TOLERANCE * scale)
+        return bool(mask.any())
+
+    def nearest(self, eigenvalue: complex, upper_half: bool = True) -> int:
+        distance = np.abs(self.values - eigenvalue)
+        if upper_half:
+            distance = np.where(self.values.imag >= 0.0, distance, np.inf)
+        return int(np.argmin(distance))
+
+
+def spectrum(affine, kappa_hat: float, eta_hat: float) -> Spectrum:
+    """Eigenvalues, right and left eigenvectors, and the pitch-mode mask at one point."""
+    values, vectors = np.linalg.eig(affine.jacobian(kappa_hat, eta_hat))
+    left = np.linalg.inv(vectors)
+    if set(affine.coordinates) <= PITCH_COORDINATES:
+        pitch = np.ones(values.size, dtype=bool)
+    else:
+        pitch = np.array([classify_shape(complex(v), vectors[:, i], affine.coordinates,
+                                         affine.speed_m_s)[0] not in DRIFT_KINDS
+                          for i, v in enumerate(values)])
+    return Spectrum(kappa_hat, eta_hat, values, vectors, left, pitch)
+
+
+def log_gradient(affine, point: Spectrum, index: int) -> tuple[complex, complex]:
+    """(d lambda / d log10 kappa_hat, d lambda / d log10 eta_hat) of eigenvalue ``index``."""
+    d_kappa, d_eta = affine.log_derivative_rows(point.kappa_hat, point.eta_hat)
+    u_c = complex(point.left[index] @ affine.column)
+    v = point.vectors[:, index]
+    ln10 = math.log(10.0)
+    return u_c * complex(d_kappa @ v) * ln10, u_c * complex(d_eta @ v) * ln10
+
+
+def decay_and_omega(eigenvalue: complex) -> tuple[float, float, float]:
+    """(Re lambda [1/s], |Im lambda| [rad/s], zeta) of one eigenvalue."""
+    size = abs(eigenvalue)
+    zeta = -eigenvalue.real / size if size > 0 else math.nan
+    return float(eigenvalue.real), abs(float(eigenvalue.imag)), zeta
