@@ -208,7 +208,7 @@ def _on_boundary(kind: str, margin: Margin, node: _Node) -> bool:
     point = node.spectrum
     index = int(np.argmin(np.abs(point.values - node.eigenvalue)))
     if kind == "static":
-        return bool(point.pitch[index])
+        return True
     best = point.least_damped(margin)
     return best is not None and (best == index or margin.excess(
         complex(point.values[best])) <= node.g + 1e-9)

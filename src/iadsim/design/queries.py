@@ -3,8 +3,11 @@
 Each query scans one axis of the box on a fine log grid (1/40 decade by default), finds
 where the requirement changes between "met" and "broken", and refines each change by
 Newton on the eigenvalue that sets it to |g| <= 1e-10 (1/s for a decay margin).  "Met"
-means: the least-damped oscillatory pitch mode meets the margin and no real pitch root is
-positive (no divergence).  See docs/design.md.
+means: the least-damped oscillatory pitch mode meets the margin and there is no
+divergence: no more positive real roots than at the stiff end of the box (kappa_hat at its
+upper edge, the same eta_hat), where the pair moves as one statically stable body (a
+free flight's frozen path drift root, positive at every kappa_hat, is not a divergence of
+the pair).  See docs/design.md.
 """
 
 import math
@@ -108,13 +111,18 @@ class DampingAnswer:
         return out
 
 
-def _status(affine, margin: Margin, kappa_hat: float, eta_hat: float):
-    """(met, dynamic excess g, statically unstable) at one point."""
+def _status(affine, margin: Margin, kappa_hat: float, eta_hat: float, baseline: int = 0):
+    """(met, dynamic excess g, divergent) at one point; ``baseline``: positive real roots
+    that are not a divergence (the count at the stiff end of the box)."""
     point = spectrum(affine, kappa_hat, eta_hat)
     index = point.least_damped(margin)
     excess = -math.inf if index is None else margin.excess(complex(point.values[index]))
-    divergent = point.statically_unstable()
+    divergent = point.positive_real_roots() > baseline
     return (excess <= 0.0 and not divergent), excess, divergent
+
+
+def _baseline(affine, box: Box, eta_hat: float) -> int:
+    return spectrum(affine, box.kappa_hat[1], eta_hat).positive_real_roots()
 
 
 def _newton_kappa(affine, rule: Margin, eta_hat: float, log_k: float, eigenvalue: complex,
@@ -140,10 +148,10 @@ def _newton_kappa(affine, rule: Margin, eta_hat: float, log_k: float, eigenvalue
     return None
 
 
-def _bisect_status(affine, margin, eta_hat, lo: float, hi: float, cause: str):
+def _bisect_status(affine, margin, eta_hat, lo: float, hi: float, cause: str, baseline: int):
     """Narrow [lo, hi] (log10 kappa_hat) around the change of ``cause``; returns midpoint."""
     def flag(log_k):
-        _, excess, divergent = _status(affine, margin, 10.0 ** log_k, eta_hat)
+        _, excess, divergent = _status(affine, margin, 10.0 ** log_k, eta_hat, baseline)
         return divergent if cause == "static" else excess > 0.0
     f_lo = flag(lo)
     for _ in range(40):
@@ -155,14 +163,14 @@ def _bisect_status(affine, margin, eta_hat, lo: float, hi: float, cause: str):
     return 0.5 * (lo + hi)
 
 
-def _refine(affine, margin, eta_hat, lo, hi, before, after) -> Crossing:
+def _refine(affine, margin, eta_hat, lo, hi, before, after, baseline) -> Crossing:
     """The crossing between scan points lo < hi (log10 kappa_hat)."""
     cause = "static" if before[2] != after[2] else "dynamic"
-    x = _bisect_status(affine, margin, eta_hat, lo, hi, cause)
+    x = _bisect_status(affine, margin, eta_hat, lo, hi, cause, baseline)
     point = spectrum(affine, 10.0 ** x, eta_hat)
     if cause == "static":
         real = np.abs(point.values.imag) <= 1e-8 * max(np.abs(point.values).max(), 1.0)
-        candidates = np.flatnonzero(real & point.pitch)
+        candidates = np.flatnonzero(real)
         index = int(candidates[np.argmin(np.abs(point.values[candidates]))])
         rule = STATIC
     else:
@@ -225,17 +233,19 @@ def min_stiffness(affines, eta_hat: float, margin: Margin | None = None,
     if not references:
         raise InputError("references", "hold at least one reference point", references)
     log_k = _scan_grid(*box.kappa_hat)
-    statuses = [[_status(a, margin, 10.0 ** x, eta_hat) for x in log_k] for a in references]
+    baselines = [_baseline(a, box, eta_hat) for a in references]
+    statuses = [[_status(a, margin, 10.0 ** x, eta_hat, n) for x in log_k]
+                for a, n in zip(references, baselines, strict=True)]
     met = np.array([all(s[j][0] for s in statuses) for j in range(log_k.size)])
     crossings = []
     for j in range(log_k.size - 1):
         if met[j] == met[j + 1]:
             continue
         # The reference whose status changes here (the binding one).
-        for a, s in zip(references, statuses, strict=True):
+        for a, s, n in zip(references, statuses, baselines, strict=True):
             if s[j][0] != s[j + 1][0] and (s[j][0] == met[j] or s[j + 1][0] == met[j + 1]):
                 crossings.append(_refine(a, margin, eta_hat, log_k[j], log_k[j + 1], s[j],
-                                         s[j + 1]))
+                                         s[j + 1], n))
                 break
     intervals = _met_intervals(log_k, met)
     return _answer(references, eta_hat, margin, box, met, log_k, intervals, crossings)

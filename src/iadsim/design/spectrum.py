@@ -93,7 +93,14 @@ STATIC = Margin("decay", 0.0)
 
 @dataclass(frozen=True)
 class Spectrum:
-    """Eigen-decomposition of J at one (kappa_hat, eta_hat)."""
+    """Eigen-decomposition of J at one (kappa_hat, eta_hat).
+
+    Notes
+    -----
+    The shape classification sorts the oscillatory modes (a flight's slow path modes are
+    not the hinge problem's); a real root near zero has an ill-defined shape (its altitude
+    and speed parts dominate), so real roots are judged by counting, not by shape.
+    """
 
     kappa_hat: float
     eta_hat: float
@@ -117,11 +124,10 @@ class Spectrum:
             return None
         return int(max(candidates, key=lambda i: margin.excess(complex(self.values[i]))))
 
-    def statically_unstable(self) -> bool:
-        """A real pitch root with positive real part (divergence)."""
+    def positive_real_roots(self) -> int:
+        """Number of real roots with positive real part."""
         scale = max(float(np.abs(self.values).max()), 1.0)
-        mask = self.real_roots() & self.pitch & (self.values.real > REAL_TOLERANCE * scale)
-        return bool(mask.any())
+        return int(np.sum(self.real_roots() & (self.values.real > REAL_TOLERANCE * scale)))
 
     def nearest(self, eigenvalue: complex, upper_half: bool = True) -> int:
         distance = np.abs(self.values - eigenvalue)

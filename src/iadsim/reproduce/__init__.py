@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from iadsim import __version__
+from iadsim.design.report import fig6_section
 from iadsim.reproduce import cases, claims, maps, report
 
 
@@ -60,7 +61,7 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
          "runs as CSV."])
     sections = [about, claim_section, table2, validation, *map_sections[:2],
                 cases.time_history_section(root, runs), cases.moment_section(root, runs),
-                map_sections[2]]
+                map_sections[2], fig6_section(root, map_data)]
     markdown, page = report.write(root, "iadsim: reproduction of the aeroshell-IAD paper",
                                   sections)
     (root / "data" / "claims.json").write_text(json.dumps(
