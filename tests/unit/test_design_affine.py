@@ -106,3 +106,23 @@ def test_rigid_vehicle_has_nothing_to_design():
     s = presets.paper_scenario("constant-velocity", 1.0, 1.0, "neutral", rigid=True)
     with pytest.raises(InputError, match="vehicle.rigid"):
         trim_reference(s.vehicle, s.environment, s.case)
+
+
+def test_continuation_follows_a_turning_point(trim):
+    """B = -0.04: the region B < -0.04 of the lower-left corner closes below eta_hat ~
+    0.0486, so with the box down to eta_hat = 0.01 the contour is one U-shaped branch that
+    turns in eta_hat; the scans in kappa_hat on both sides of the turn agree."""
+    from iadsim.design import trace_boundaries
+
+    margin = Margin("decay", -0.04)
+    boundary = trace_boundaries(trim, margin, Box((1e-3, 1e3), (0.01, 5.0)))
+    assert len(boundary.branches) == 1
+    (branch,) = boundary.branches
+    assert branch.ends == ("box edge", "box edge")
+    points = branch.points
+    assert max(abs(p.decay_per_s + 0.04) for p in points) <= 1e-9
+    lowest = min(points, key=lambda p: p.eta_hat)
+    assert 0.01 < lowest.eta_hat < min(points[0].eta_hat, points[-1].eta_hat)
+    above = min_stiffness(trim, lowest.eta_hat * 1.01, margin)
+    below = min_stiffness(trim, lowest.eta_hat * 0.99, margin)
+    assert len(above.crossings) >= 2 and len(below.crossings) == len(above.crossings) - 2

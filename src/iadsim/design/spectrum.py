@@ -107,7 +107,7 @@ class Spectrum:
     values: np.ndarray
     vectors: np.ndarray
     left: np.ndarray  # rows: left eigenvectors with left[i] @ vectors[:, i] = 1
-    pitch: np.ndarray  # bool: a pitch mode of the pair (not speed / path drift)
+    pitch: np.ndarray  # bool: an oscillatory pitch mode (not a flight's speed / path drift)
 
     def oscillatory(self) -> np.ndarray:
         scale = max(float(np.abs(self.values).max()), 1.0)
@@ -143,9 +143,11 @@ def spectrum(affine, kappa_hat: float, eta_hat: float) -> Spectrum:
     if set(affine.coordinates) <= PITCH_COORDINATES:
         pitch = np.ones(values.size, dtype=bool)
     else:
-        pitch = np.array([classify_shape(complex(v), vectors[:, i], affine.coordinates,
-                                         affine.speed_m_s)[0] not in DRIFT_KINDS
-                          for i, v in enumerate(values)])
+        # Only the upper-half oscillatory modes are ever judged by shape (least_damped).
+        scale = max(float(np.abs(values).max()), 1.0)
+        pitch = np.array([v.imag <= REAL_TOLERANCE * scale or classify_shape(
+            complex(v), vectors[:, i], affine.coordinates, affine.speed_m_s)[0]
+            not in DRIFT_KINDS for i, v in enumerate(values)])
     return Spectrum(kappa_hat, eta_hat, values, vectors, left, pitch)
 
 
