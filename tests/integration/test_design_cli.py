@@ -88,3 +88,28 @@ def test_design_path_does_not_import_jax():
             "'1']); print('jax' in sys.modules)")
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.stdout.strip().splitlines()[-1] == "False", result.stderr
+
+
+def test_map_overlay(capsys, tmp_path):
+    """--map draws a sweep dataset (dims eta_hat, kappa_hat) under the boundaries."""
+    import numpy as np
+    import xarray as xr
+
+    kappa, eta = np.geomspace(1e-3, 1e3, 8), np.geomspace(0.05, 5.0, 6)
+    values = np.tanh(np.log10(kappa))[None, :] * np.ones((eta.size, 1))
+    path = tmp_path / "map.nc"
+    xr.Dataset({"linear_decay_per_s": (("eta_hat", "kappa_hat"), values)},
+               coords={"eta_hat": eta, "kappa_hat": kappa}).to_netcdf(path, engine="netcdf4")
+    figure = tmp_path / "overlay.png"
+    code, _, _ = run(capsys, "design", "boundary", "--case", "constant-velocity",
+                     "--max-step", "0.05", "--map", str(path), "--figure", str(figure))
+    assert code == 0 and figure.read_bytes()[:4] == b"\x89PNG"
+    code, _, err = run(capsys, "design", "boundary", "--case", "constant-velocity", "--map",
+                       str(path))
+    assert code == 2 and "--map: must come with --figure PNG" in err
+    bad = tmp_path / "bad.nc"
+    xr.Dataset({"x": (("eta_hat", "kappa_hat"), values)},
+               coords={"eta_hat": eta, "kappa_hat": kappa}).to_netcdf(bad, engine="netcdf4")
+    code, _, err = run(capsys, "design", "boundary", "--case", "constant-velocity", "--map",
+                       str(bad), "--figure", str(figure))
+    assert code == 2 and "map: must hold b_long_per_s or linear_decay_per_s" in err

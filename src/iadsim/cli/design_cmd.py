@@ -177,6 +177,9 @@ def run_boundary(args) -> int:
     if args.map is not None:
         from iadsim.sweep.dataset import read
 
+        if args.figure is None:
+            raise InputError("--map", "come with --figure PNG (the map is drawn under the "
+                             "boundaries)", str(args.map))
         dataset = read(args.map)
         output.map_values(dataset)
     run, placeholder = design_config(args)
@@ -187,9 +190,6 @@ def run_boundary(args) -> int:
     if args.figure is not None:
         output.save_figure(args.figure, [b for b, _ in boundaries], dataset,
                            document["message"][:110])
-    elif dataset is not None:
-        raise InputError("--map", "come with --figure PNG (the map is drawn under the "
-                         "boundaries)", str(args.map))
     if args.format == "json":
         _write(args, output.to_json(document))
     elif args.format == "csv":

@@ -177,15 +177,19 @@ def plot_boundaries(ax, boundaries, labels=True):
     ax.set_xlabel(r"$\hat\kappa$")
     ax.set_ylabel(r"$\hat\eta$")
     if seen:
-        ax.legend(loc="lower left", fontsize=8)
+        ax.legend(loc="best", fontsize=8)
     return ax
 
 
 def plot_map(ax, kappa_hat, eta_hat, values, label: str):
-    """A sweep map (eta_hat rows x kappa_hat columns) of B, diverging about 0."""
+    """A sweep map (eta_hat rows x kappa_hat columns) of B, diverging about 0 on a
+    symmetric-log scale (linear within 0.01 1/s), so the sign change near B = 0 shows."""
+    from matplotlib.colors import SymLogNorm
+
     finite = np.abs(values[np.isfinite(values)])
-    limit = float(np.percentile(finite, 98)) if finite.size else 1.0
-    mesh = ax.pcolormesh(kappa_hat, eta_hat, values, cmap="RdBu_r", vmin=-limit, vmax=limit,
+    limit = max(float(np.percentile(finite, 98)) if finite.size else 1.0, 0.02)
+    norm = SymLogNorm(linthresh=0.01, vmin=-limit, vmax=limit)
+    mesh = ax.pcolormesh(kappa_hat, eta_hat, values, cmap="RdBu_r", norm=norm,
                          shading="nearest")
     ax.figure.colorbar(mesh, ax=ax, label=label)
     return ax

@@ -85,7 +85,8 @@ def fig6_section(root, maps):
     figure.savefig(root / "design_fig06.png", dpi=120)
     text = (f"The B = 0 line of Fig 6 traced by pseudo-arclength continuation of the "
             f"linearised least-damped mode (iadsim design boundary): {len(points)} points on "
-            f"{len(boundary.branches)} branch(es), each refined to |B| <= 1e-9 1/s. Compared "
+            f"{len(boundary.branches)} branch(es), largest |B| on them "
+            f"{max(abs(p.decay_per_s) for p in points):.1e} 1/s. Compared "
             f"with the {count} sign changes of the fitted map between accepted cells, row by "
             f"row, the largest distance is {worst:.2f} kappa_hat cells." if count else
             "No sign change between accepted cells of the fitted map to compare with.")
