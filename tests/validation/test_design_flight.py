@@ -63,3 +63,24 @@ def test_least_stable_point_has_the_largest_decay(frozen):
         point = spectrum(reference, 1.0, 1.0)
         return point.values[point.least_damped(Margin())].real
     assert decay(worst) == max(decay(r) for r in frozen)
+
+
+def test_static_boundary_sensitivities(frozen):
+    """A static root has no rate: the divergence line cannot depend on the inertias or on
+    C_mQ; the rest agree with re-solved finite differences."""
+    from iadsim.design import boundary_sensitivities
+
+    s = presets.paper_scenario("free-flight", 1.0, 1.0, "neutral")
+    crossing = min_stiffness(frozen[0], 1.0).crossings[0]
+    assert crossing.cause == "static" and crossing.becomes == "met"
+    table = boundary_sensitivities(s.vehicle, s.environment, s.case,
+                                   np.asarray(frozen[0].reference_state), crossing, Margin())
+    by_name = {row.parameter: row for row in table}
+    for name in ("aeroshell.inertia_kg_m2", "iad.inertia_kg_m2", "aeroshell.cmq_per_rad",
+                 "iad.cmq_per_rad"):
+        assert abs(by_name[name].elasticity) < 1e-6, by_name[name]
+    for row in table:
+        if abs(row.elasticity) > 1e-3:
+            assert abs(row.dkappa_hat_dp - row.finite_difference) <= 1e-4 * abs(
+                row.finite_difference), row
+    assert table[0].parameter == "aeroshell.x_cm_m"
