@@ -113,3 +113,27 @@ def test_map_overlay(capsys, tmp_path):
     code, _, err = run(capsys, "design", "boundary", "--case", "constant-velocity", "--map",
                        str(bad), "--figure", str(figure))
     assert code == 2 and "map: must hold b_long_per_s or linear_decay_per_s" in err
+
+
+def test_config_without_interface(capsys, tmp_path):
+    """A boundary needs no interface: a CONFIG without [interface] works for design (and
+    still fails for simulate, where it must be given)."""
+    import tomli_w
+
+    from iadsim import config
+
+    tables = config.preset_tables("constant-velocity", 1.0, 1.0, "neutral")
+    with_interface = tmp_path / "full.toml"
+    with_interface.write_text(tomli_w.dumps(tables))
+    del tables["interface"]
+    without = tmp_path / "no-interface.toml"
+    without.write_text(tomli_w.dumps(tables))
+    answers = []
+    for path in (with_interface, without):
+        code, out, _ = run(capsys, "design", "min-stiffness", str(path), "--eta-hat", "0.05",
+                           "--format", "json")
+        assert code == 0
+        answers.append(json.loads(out)["kappa_hat"])
+    assert answers[0] == answers[1] and 1.9e-3 < answers[0] < 1.93e-3
+    code, _, err = run(capsys, "simulate", str(without), "-o", str(tmp_path / "x.csv"))
+    assert code == 2 and "interface: must be given" in err

@@ -34,6 +34,11 @@ FLOWN_PLACEHOLDER = {"kappa_hat": 1.0, "eta_hat": 1.0}
 
 def _common(parser) -> None:
     add_run_arguments(parser)
+    for action in parser._actions:  # the hats are the query's values here
+        if action.dest == "kappa_hat":
+            action.help = "query: the kappa_hat of best-damping"
+        elif action.dest == "eta_hat":
+            action.help = "query: the eta_hat of min-stiffness / sensitivities"
     parser.add_argument("--margin-b", type=float, metavar="B",
                         help="required decay rate: Re(lambda) <= B [1/s], B <= 0 "
                              "(default 0: the stability boundary)")
