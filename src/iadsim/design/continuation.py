@@ -268,9 +268,7 @@ def _half_branch(affine, margin, kind, start: _Node, direction: np.ndarray, box:
         if not ok:
             step *= 0.5
             if step < settings.min_step:
-                reason = ("the mode turns aperiodic" if new is not None
-                          and not _admissible(kind, new) else "step below the minimum")
-                return nodes, reason, False
+                return nodes, _stall_reason(kind, node, new), False
             continue
         if not box.contains(new.x):
             edge = _edge_point(affine, margin, kind, node, new, box, settings)
@@ -286,6 +284,16 @@ def _half_branch(affine, margin, kind, start: _Node, direction: np.ndarray, box:
         node, previous_t = new, t
         step = min(step * (1.5 if iterations <= 3 else 1.0), settings.max_step)
     return nodes, "point limit", False
+
+
+def _stall_reason(kind: str, node: _Node, new) -> str:
+    """Why the step fell below the minimum: mostly a mode about to turn aperiodic (two
+    roots coalescing: Re lambda has a square-root singularity there)."""
+    if new is not None and not _admissible(kind, new):
+        return "the mode turns aperiodic"
+    if kind == "dynamic" and abs(node.eigenvalue.imag) < 0.2 * abs(node.eigenvalue):
+        return "the mode turns aperiodic"
+    return "step below the minimum"
 
 
 def _to_points(nodes, kind, margin, branch_index) -> tuple:
