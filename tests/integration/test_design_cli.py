@@ -98,8 +98,9 @@ def test_map_overlay(capsys, tmp_path):
     kappa, eta = np.geomspace(1e-3, 1e3, 8), np.geomspace(0.05, 5.0, 6)
     values = np.tanh(np.log10(kappa))[None, :] * np.ones((eta.size, 1))
     path = tmp_path / "map.nc"
-    xr.Dataset({"linear_decay_per_s": (("eta_hat", "kappa_hat"), values)},
-               coords={"eta_hat": eta, "kappa_hat": kappa}).to_netcdf(path, engine="netcdf4")
+    dims = ("interface.eta_hat", "interface.kappa_hat")
+    xr.Dataset({"linear_decay_per_s": (dims, values)},
+               coords=dict(zip(dims, (eta, kappa), strict=True))).to_netcdf(path)
     figure = tmp_path / "overlay.png"
     code, _, _ = run(capsys, "design", "boundary", "--case", "constant-velocity",
                      "--max-step", "0.05", "--map", str(path), "--figure", str(figure))
@@ -108,8 +109,8 @@ def test_map_overlay(capsys, tmp_path):
                        str(path))
     assert code == 2 and "--map: must come with --figure PNG" in err
     bad = tmp_path / "bad.nc"
-    xr.Dataset({"x": (("eta_hat", "kappa_hat"), values)},
-               coords={"eta_hat": eta, "kappa_hat": kappa}).to_netcdf(bad, engine="netcdf4")
+    xr.Dataset({"x": (dims, values)},
+               coords=dict(zip(dims, (eta, kappa), strict=True))).to_netcdf(bad)
     code, _, err = run(capsys, "design", "boundary", "--case", "constant-velocity", "--map",
                        str(bad), "--figure", str(figure))
     assert code == 2 and "map: must hold b_long_per_s or linear_decay_per_s" in err

@@ -28,6 +28,7 @@ from iadsim.design.report import curve_crossings, row_sign_changes
 from iadsim.sweep import Axis, SweepSpec, run_sweep
 
 BOX = ((1e-3, 1e3), (0.05, 5.0))
+KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
 
 
 @pytest.fixture(scope="module")
@@ -44,18 +45,17 @@ def test_points_are_refined_and_fill_the_box(boundary):
 
 
 def test_curve_meets_every_row_of_a_256_linear_map(boundary):
-    spec = SweepSpec(case="constant-velocity",
-                     axes=(Axis.log("eta_hat", *BOX[1], 256),
-                           Axis.log("kappa_hat", *BOX[0], 256)),
-                     base={"cmq": "neutral"}, linear_only=True)
+    spec = SweepSpec.of_preset("constant-velocity", {"vehicle.cmq": "neutral"},
+                               axes=(Axis.log(ETA, *BOX[1], 256), Axis.log(KAPPA, *BOX[0], 256)),
+                               linear_only=True)
     dataset, _ = run_sweep(spec)
-    decay = np.asarray(dataset["mode_decay_per_s"].transpose("eta_hat", "kappa_hat", "mode"))
-    omega = np.asarray(dataset["mode_omega_rad_s"].transpose("eta_hat", "kappa_hat", "mode"))
+    decay = np.asarray(dataset["mode_decay_per_s"].transpose(ETA, KAPPA, "mode"))
+    omega = np.asarray(dataset["mode_omega_rad_s"].transpose(ETA, KAPPA, "mode"))
     least_damped = np.where(omega > 0, decay, -np.inf).max(axis=2)
-    log_k = np.log10(dataset["kappa_hat"].values)
+    log_k = np.log10(dataset[KAPPA].values)
     cell = float(np.mean(np.diff(log_k)))
     compared = 0
-    for i, eta in enumerate(dataset["eta_hat"].values):
+    for i, eta in enumerate(dataset[ETA].values):
         crossings = curve_crossings(boundary.points, float(eta))
         changes = row_sign_changes(log_k, least_damped[i], np.isfinite(least_damped[i]))
         assert changes, f"row {i}: the map has no sign change"
@@ -67,8 +67,8 @@ def test_curve_meets_every_row_of_a_256_linear_map(boundary):
 
 
 def test_curve_lies_between_the_fitted_map_sign_changes(boundary):
-    kappa = np.asarray(Axis.log("kappa_hat", *BOX[0], 32).values)
-    eta = np.asarray(Axis.log("eta_hat", *BOX[1], 32).values)
+    kappa = np.asarray(Axis.log(KAPPA, *BOX[0], 32).values)
+    eta = np.asarray(Axis.log(ETA, *BOX[1], 32).values)
     checked = 0
     for row in (0,):
         crossings = curve_crossings(boundary.points, float(eta[row]))
@@ -77,10 +77,10 @@ def test_curve_lies_between_the_fitted_map_sign_changes(boundary):
             j = int(np.searchsorted(np.log10(kappa), c))  # kappa[j-1] < curve < kappa[j]
             windows.append(range(j - 2, j + 2))
         cells = sorted({j for w in windows for j in w if 0 <= j < 32})
-        spec = SweepSpec(case="constant-velocity",
-                         axes=(Axis("eta_hat", (float(eta[row]),), "list"),
-                               Axis("kappa_hat", tuple(float(kappa[j]) for j in cells),
-                                    "list")), base={"cmq": "neutral"})
+        spec = SweepSpec.of_preset(
+            "constant-velocity", {"vehicle.cmq": "neutral"},
+            axes=(Axis(ETA, (float(eta[row]),), "list"),
+                  Axis(KAPPA, tuple(float(kappa[j]) for j in cells), "list")))
         dataset, _ = run_sweep(spec, workers=1)
         b = dict(zip(cells, np.ravel(dataset["b_long_per_s"].values), strict=True))
         accepted = dict(zip(cells, np.ravel(dataset["fit_accepted"].values), strict=True))

@@ -195,18 +195,22 @@ def plot_map(ax, kappa_hat, eta_hat, values, label: str):
     return ax
 
 
+#: The dimensions of a sweep map over the hats (its axes' configuration paths).
+MAP_ROWS, MAP_COLUMNS = "interface.eta_hat", "interface.kappa_hat"
+
+
 def map_values(dataset):
     """(kappa_hat, eta_hat, values, name) of a sweep dataset: fitted B, else linear B."""
     for name in ("b_long_per_s", "linear_decay_per_s"):
-        if name in dataset:
-            values = np.asarray(dataset[name].transpose("eta_hat", "kappa_hat").values,
+        if name in dataset and {MAP_ROWS, MAP_COLUMNS} <= set(dataset[name].dims):
+            values = np.asarray(dataset[name].transpose(MAP_ROWS, MAP_COLUMNS).values,
                                 dtype=float)
-            return (np.asarray(dataset["kappa_hat"].values),
-                    np.asarray(dataset["eta_hat"].values), values, name)
+            return (np.asarray(dataset[MAP_COLUMNS].values),
+                    np.asarray(dataset[MAP_ROWS].values), values, name)
     from iadsim.errors import InputError
 
-    raise InputError("map", "hold b_long_per_s or linear_decay_per_s over eta_hat, "
-                     "kappa_hat (an iadsim sweep dataset)", sorted(dataset.data_vars))
+    raise InputError("map", f"hold b_long_per_s or linear_decay_per_s over {MAP_ROWS}, "
+                     f"{MAP_COLUMNS} (an iadsim sweep dataset)", sorted(dataset.data_vars))
 
 
 def save_figure(path, boundaries, dataset=None, title: str = ""):
