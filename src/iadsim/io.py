@@ -41,8 +41,8 @@ def trajectory_metadata(trajectory: Trajectory, config_toml: str = "") -> dict:
 
 def _columns(trajectory: Trajectory) -> list[str]:
     rest = [name for name in DERIVED if name not in CSV_COLUMNS]
-    states = [name for name in STATE_NAMES if name not in CSV_COLUMNS]
-    return list(CSV_COLUMNS) + rest + states
+    states = [name for name in STATE_NAMES if name not in CSV_COLUMNS and name not in DERIVED]
+    return list(CSV_COLUMNS) + rest + states  # each series once (downrange_m is both)
 
 
 def trajectory_to_dataset(trajectory: Trajectory, config_toml: str = "") -> xr.Dataset:

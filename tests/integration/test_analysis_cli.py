@@ -34,6 +34,10 @@ def divergent():
 @pytest.mark.parametrize("suffix", [".csv", ".nc"])
 def test_fit_json_matches_the_library(capsys, tmp_path, constant_velocity, suffix):
     path = io.write_trajectory(constant_velocity, tmp_path / f"cv{suffix}")
+    if suffix == ".csv":  # every series once: pandas would read a repeated one as 'name.1'
+        header = next(line for line in path.read_text().splitlines()
+                      if not line.startswith("#")).split(",")
+        assert len(header) == len(set(header)) and "downrange_m" in header
     code, out, _ = run_cli(capsys, "fit", path, "--format", "json")
     assert code == 0
     data = json.loads(out)
