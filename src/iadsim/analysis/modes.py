@@ -365,13 +365,8 @@ def frozen_modes_along(trajectory: Trajectory, vehicle: Vehicle, environment: En
                          trajectory.message)
     eom = equations_for(vehicle, environment, case)
     times = trajectory.time_s
-    chosen, next_time = [], times[0]
-    for index, time in enumerate(times):
-        if time >= next_time - 1e-12:
-            chosen.append(index)
-            next_time = time + every_s
     results = []
-    for index in chosen:
+    for index in every_indices(times, every_s):
         y = trajectory.states[:, index]
         speed = float(math.hypot(y[0], y[1]))
         path = float(y[4] - math.atan2(y[1], y[0]))
@@ -381,6 +376,16 @@ def frozen_modes_along(trajectory: Trajectory, vehicle: Vehicle, environment: En
                                    mach=float(trajectory.derived["mach"][index]),
                                    altitude_m=float(y[6]), speed_m_s=speed, modes=modes))
     return results
+
+
+def every_indices(times, every_s: float) -> list[int]:
+    """Indices of the samples at least ``every_s`` apart, from the first one."""
+    chosen, next_time = [], times[0]
+    for index, time in enumerate(times):
+        if time >= next_time - 1e-12:
+            chosen.append(index)
+            next_time = time + every_s
+    return chosen
 
 
 def frozen_envelope(points: list[FrozenModes], trajectory: Trajectory

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from iadsim import checks
-from iadsim.analysis.modes import trim_state
+from iadsim.analysis.modes import every_indices, trim_state
 from iadsim.design.affine import AffineJacobian, affine_jacobian
 from iadsim.design.spectrum import Margin, spectrum
 from iadsim.errors import InputError
@@ -53,11 +53,7 @@ def flight_references(vehicle, environment, case, solver=None, times_s=None,
             chosen.append(int(np.argmin(np.abs(time - t))))
     else:
         step = checks.positive("every", DEFAULT_EVERY_S if every_s is None else every_s)
-        chosen, next_time = [], time[0]
-        for index, t in enumerate(time):
-            if t >= next_time - 1e-12:
-                chosen.append(index)
-                next_time = t + step
+        chosen = every_indices(time, step)
     references = []
     for index in dict.fromkeys(chosen):
         y = trajectory.states[:, index]
