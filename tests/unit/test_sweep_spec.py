@@ -376,3 +376,28 @@ def test_spec_and_cases_do_not_import_jax():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_newtonian_coefficients_are_derived_once_per_distinct_geometry(monkeypatch):
+    from pathlib import Path
+
+    from iadsim.aero import config as aero_config
+
+    calls = []
+    derive = aero_config._derive_newtonian
+    monkeypatch.setattr(aero_config, "_derive_newtonian",
+                        lambda *args: calls.append(args[1]) or derive(*args))
+    aero_config._newtonian_cached.cache_clear()
+    example = config.read_toml(Path(__file__).parents[2] / "examples" / "mars-newtonian.toml")
+    spec = SweepSpec(config=example, axes=(
+        Axis("case.initial.alpha_deg", (2.0, 4.0, 6.0)),
+        Axis("vehicle.aeroshell.aero.geometry.half_angle_deg", (65.0, 70.0))))
+    found = sweep_cases.groups(spec)
+    assert len(found) == 6
+    # one IAD geometry, two aeroshell geometries: three derivations for six groups
+    assert sorted(calls) == ["aeroshell", "aeroshell", "iad"]
+    cones = {g.parameters["vehicle.aeroshell.aero.geometry.half_angle_deg"]:
+             g.vehicle.aeroshell.aero for g in found}
+    assert cones[65.0] is not cones[70.0]
+    assert float(cones[65.0].coefficients(0.0, 4.5)[0]) != \
+        float(cones[70.0].coefficients(0.0, 4.5)[0])
