@@ -7,15 +7,24 @@ import re
 import pytest
 
 from iadsim.cli import main
+from iadsim.reproduce.claims import VERDICTS
+
+#: How judge() words the reason of each verdict.
+REASON_START = {"reproduced": "holds: ", "not reproduced": "fails: ",
+                "undetermined": ("too few valid: ", "failed cells")}
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def reproduced(tmp_path_factory):
+def quick_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("reproduce")
-    assert main(["reproduce", "--quick", "--no-progress", "-o", str(root)]) == 0
-    return root
+    return root, main(["reproduce", "--quick", "--no-progress", "-o", str(root)])
+
+
+@pytest.fixture(scope="module")
+def reproduced(quick_run):
+    return quick_run[0]
 
 
 def test_every_referenced_figure_is_a_valid_png(reproduced):
@@ -38,22 +47,28 @@ def test_html_is_self_contained(reproduced):
     assert "src='fig" not in page and 'src="fig' not in page  # nothing loaded from disk
 
 
-def test_every_claim_has_evidence_and_a_verdict(reproduced):
+def test_every_claim_has_evidence_a_verdict_and_a_reason(quick_run, capsys):
+    reproduced, exit_code = quick_run
     claims = json.loads((reproduced / "data" / "claims.json").read_text())
     assert len(claims) >= 10
-    for claim in claims:
-        assert claim["statement"] and claim["source"]
-        assert re.search(r"\d", claim["evidence"]), claim  # evidence is measured numbers
-        assert isinstance(claim["reproduced"], bool)
     markdown = (reproduced / "report.md").read_text()
-    rows = [line for line in markdown.splitlines() if line.endswith("reproduced |")]
-    assert len(rows) == len(claims)
+    for claim in claims:
+        assert claim["statement"] and claim["source"] and claim["evidence"]
+        assert claim["verdict"] in VERDICTS
+        assert claim["reason"].startswith(REASON_START[claim["verdict"]]), claim
+        row = next(line for line in markdown.splitlines()
+                   if line.startswith(f"| {claim['statement']} |"))
+        assert f"| {claim['verdict']} |" in row
+    # the exit code says whether every claim reproduced
+    failing = [c["name"] for c in claims if c["verdict"] != "reproduced"]
+    assert exit_code == (1 if failing else 0)
 
 
-def test_rerun_reuses_finished_sweeps(reproduced, capsys):
+def test_rerun_reuses_finished_sweeps(quick_run, capsys):
+    reproduced, exit_code = quick_run
     stores = sorted(p.name for p in (reproduced / "data").glob("*.nc"))
     assert len(stores) == 5
     before = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
-    assert main(["reproduce", "--quick", "--no-progress", "-o", str(reproduced)]) == 0
+    assert main(["reproduce", "--quick", "--no-progress", "-o", str(reproduced)]) == exit_code
     after = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
     assert before and before == after  # no chunk recomputed

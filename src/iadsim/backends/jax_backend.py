@@ -271,6 +271,8 @@ class BatchResult:
         Output grid (m,) shared by the batch (up to the latest stop in it).
     alpha_deg
         Aeroshell angle of attack on the grid (n, m); NaN after a case stopped.
+    delta_theta_deg
+        Pitch difference theta - theta' on the grid (n, m); NaN after a case stopped.
     n_saved
         Valid grid points per case.
     final_time_s, final_state
@@ -290,6 +292,7 @@ class BatchResult:
 
     time_s: np.ndarray
     alpha_deg: np.ndarray
+    delta_theta_deg: np.ndarray
     n_saved: np.ndarray
     final_time_s: np.ndarray
     final_state: np.ndarray
@@ -303,14 +306,22 @@ class BatchResult:
     def series(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """(time [s], alpha [deg]) of one case: its grid samples plus the stopping point
         when that is not a grid point (as the SciPy path's :class:`Trajectory`)."""
+        time, alpha, _ = self.history(index)
+        return time, alpha
+
+    def history(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(time [s], alpha [deg], Delta theta [deg]) of one case, on the samples of
+        :meth:`series`."""
         count = int(self.n_saved[index])
         time, alpha = self.time_s[:count], self.alpha_deg[index, :count]
+        delta_theta = self.delta_theta_deg[index, :count]
         t_end = float(self.final_time_s[index])
         if self.status[index] == 0 and count and t_end > time[-1] * (1 + 1e-12) + 1e-12:
             y = self.final_state[index]
             time = np.append(time, t_end)
             alpha = np.append(alpha, math.degrees(math.atan2(y[1], y[0])))
-        return time, alpha
+            delta_theta = np.append(delta_theta, math.degrees(y[4] - y[5]))
+        return time, alpha, delta_theta
 
 
 # ----------------------------------------------------------------------------- the solve
@@ -430,8 +441,9 @@ def _stop_codes(structure: Structure) -> list[int]:
     return codes
 
 
-def _save_alpha(t, y, args):
-    return jnp.arctan2(y[1], y[0]) / DEG
+def _save_angles(t, y, args):
+    """What the output grid keeps: alpha and Delta theta = theta - theta' [deg]."""
+    return jnp.arctan2(y[1], y[0]) / DEG, (y[4] - y[5]) / DEG
 
 
 #: Output points per segment (see :func:`_compiled`).
@@ -548,7 +560,7 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
     failure = TERMINATIONS.index("solver-failure")
 
     def segment(eom, stop_mach, alpha_limit, y, dt0, frozen, t0, t1, ts):
-        saveat = diffrax.SaveAt(subs=(diffrax.SubSaveAt(ts=ts, fn=_save_alpha),
+        saveat = diffrax.SaveAt(subs=(diffrax.SubSaveAt(ts=ts, fn=_save_angles),
                                       diffrax.SubSaveAt(t1=True)))
         args = (eom, stop_mach, alpha_limit, frozen)
         sol = diffrax.diffeqsolve(
@@ -578,6 +590,7 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
             "done": jnp.zeros(size, dtype=bool), "t_final": jnp.zeros(size),
             "termination": zeros, "result": zeros, "steps": zeros, "rejected": zeros,
             "alpha": jnp.full((n_segments, size, SEGMENT_POINTS), jnp.nan),
+            "delta_theta": jnp.full((n_segments, size, SEGMENT_POINTS), jnp.nan),
         }
 
         def cond(c):
@@ -586,8 +599,9 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
         def body(c):
             k = c["index"]
             t0, t1 = starts[k], ends[k]
-            alpha, t_end, y_end, which, result, steps, accepted, rejected = batched_segment(
-                eom, stop_mach, alpha_limit, c["y"], c["dt"], c["done"], t0, t1, saves[k])
+            (alpha, delta_theta), t_end, y_end, which, result, steps, accepted, rejected = (
+                batched_segment(eom, stop_mach, alpha_limit, c["y"], c["dt"], c["done"], t0,
+                                t1, saves[k]))
             active = ~c["done"]
             failed = active & (result != successful) & (result != event_occurred)
             good = jnp.all(jnp.isfinite(y_end), axis=1) & ~failed
@@ -608,11 +622,14 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
                 "rejected": c["rejected"] + jnp.where(active, rejected, 0),
                 "alpha": jax.lax.dynamic_update_slice(
                     c["alpha"], jnp.where(active[:, None], alpha, jnp.nan)[None], (k, 0, 0)),
+                "delta_theta": jax.lax.dynamic_update_slice(
+                    c["delta_theta"], jnp.where(active[:, None], delta_theta, jnp.nan)[None],
+                    (k, 0, 0)),
             }
 
         c = jax.lax.while_loop(cond, body, carry)
-        return (c["alpha"], c["index"], c["t_final"], c["y"], c["termination"], c["result"],
-                c["steps"], c["rejected"])
+        return (c["alpha"], c["delta_theta"], c["index"], c["t_final"], c["y"],
+                c["termination"], c["result"], c["steps"], c["rejected"])
 
     return times, jax.jit(run)
 
@@ -621,6 +638,15 @@ def _result_messages() -> dict[int, str]:
     """diffrax (and optimistix, lineax) result messages by code."""
     return {index: message.split("\n")[0] for index, message in
             enumerate(diffrax.RESULTS._index_to_message)}
+
+
+def _on_grid(saved, used, times, initial) -> np.ndarray:
+    """(segments, cases, points) -> (cases, grid): the segments used, ``initial`` (the
+    value at t = 0) prepended, non-finite values as NaN."""
+    size = saved.shape[1]
+    values = np.moveaxis(saved[:int(used)], 1, 0).reshape(size, -1)[:, :times.size - 1]
+    values = np.concatenate([np.asarray(initial)[:, None], values], axis=1)
+    return np.where(np.isfinite(values), values, np.nan)
 
 
 def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> BatchResult:
@@ -635,19 +661,19 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     times, run = _compiled(batch.structure, solver_name, options)
     out = run(batch.eom, jnp.asarray(batch.y0), jnp.asarray(batch.stop_mach),
               jnp.asarray(batch.alpha_limit_rad))
-    alpha, used, t_final, y_final, termination, result, steps, rejected = (
+    alpha, delta_theta, used, t_final, y_final, termination, result, steps, rejected = (
         np.asarray(x) for x in out)
-    # (segments, cases, points) -> (cases, grid after t = 0), then prepend alpha(0).
-    alpha = np.moveaxis(alpha[:int(used)], 1, 0).reshape(batch.size, -1)[:, :times.size - 1]
-    alpha0 = np.degrees(np.arctan2(batch.y0[:, 1], batch.y0[:, 0]))
-    alpha = np.concatenate([alpha0[:, None], alpha], axis=1)
-    alpha = np.where(np.isfinite(alpha), alpha, np.nan)
+    alpha = _on_grid(alpha, used, times, np.degrees(np.arctan2(batch.y0[:, 1],
+                                                               batch.y0[:, 0])))
+    delta_theta = _on_grid(delta_theta, used, times,
+                           np.degrees(batch.y0[:, 4] - batch.y0[:, 5]))
+    delta_theta = np.where(np.isfinite(alpha), delta_theta, np.nan)
     failed = termination == TERMINATIONS.index("solver-failure")
     messages = _result_messages()
     message = [(messages.get(int(r), "") or "non-finite state") if f else ""
                for r, f in zip(result, failed, strict=True)]
     return BatchResult(
-        time_s=times[:alpha.shape[1]], alpha_deg=alpha,
+        time_s=times[:alpha.shape[1]], alpha_deg=alpha, delta_theta_deg=delta_theta,
         n_saved=np.isfinite(alpha).sum(axis=1), final_time_s=t_final, final_state=y_final,
         termination=termination.astype(np.int64), status=failed.astype(np.int64),
         message=message, num_steps=steps.astype(np.int64),

@@ -22,7 +22,7 @@ class Reproduction:
 
 
 def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
-              show_progress: bool = True) -> Reproduction:
+              show_progress: bool = True, solver=None) -> Reproduction:
     """Regenerate the paper's results into ``root``.
 
     Parameters
@@ -34,6 +34,9 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
         :data:`iadsim.reproduce.maps.FULL` (32 x 32 per map).
     show_progress
         Progress bars on standard error.
+    solver
+        :class:`iadsim.backends.BackendOptions` of the map sweeps (default: the backend's
+        defaults); a different setting is a different spec, stored beside the default's.
     """
     started = time.perf_counter()
     root = Path(root)
@@ -42,15 +45,18 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     table2 = cases.table2_section()
     validation, validation_table = cases.validation_section(root)
     runs = cases.named_runs(root)
-    results = maps.compute(root, grid, show_progress, workers=1 if quick else None)
+    results = maps.compute(root, grid, show_progress, workers=1 if quick else None,
+                           solver=solver)
     map_data = maps.as_maps(results)
     map_sections = maps.sections(root, results, map_data)
     verdicts = claims.evaluate(map_data, runs, validation_table)
     claim_section = report.Section(
         "Claims of the paper",
         ["Each qualitative statement of the abstract, results and conclusions, the evidence "
-         "measured here, and whether it reproduces (rules in iadsim/reproduce/claims.py)."],
-        [(["claim", "where", "evidence", "verdict"], [c.row() for c in verdicts])])
+         "measured here, and its verdict: reproduced, not reproduced, or undetermined (too "
+         "few valid cells, or failed cells that decide it). Rules and thresholds in "
+         "iadsim/reproduce/claims.py.", claims.summary(verdicts)],
+        [(["claim", "where", "evidence", "verdict", "why"], [c.row() for c in verdicts])])
     wall = time.perf_counter() - started
     about = report.Section(
         "About this run",

@@ -42,16 +42,26 @@ def table2_section() -> Section:
                 rows.append([body, name, f"{values['computed']:.4f}", f"{values['paper']:.4f}",
                              f"{100 * values['relative_difference']:+.2f} %"])
     flow = comparison["flow"]
-    bound = comparison["iad"]["paper_cmq_newtonian_bound_per_rad"]
     return Section(
         "Table 2: modified Newtonian coefficients",
         [f"Computed from the preset geometries at Mach {flow['mach']:g}, gamma "
          f"{flow['gamma']:g} (C_p,max {flow['cp_max']:.4f}), {flow['panels']} panels, moments "
-         "about the attachment point C.",
-         f"The IAD's Table 2 C_mQ' = -0.311 violates the Newtonian bound C_mQ <= "
-         f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (PHYSICS.md s.3): no Newtonian body with "
-         "Table 2's slopes can reach it; see docs/aerodynamics.md."],
+         "about the attachment point C.", *(_cmq_bound_sentence(body, comparison[body])
+                                            for body in ("aeroshell", "iad"))],
         [(["body", "quantity", "computed", "Table 2", "difference"], rows)])
+
+
+def _cmq_bound_sentence(body: str, rows: dict) -> str:
+    """Whether Table 2's C_mQ of ``body`` satisfies the Newtonian bound (PHYSICS.md s.3)."""
+    cmq = rows["cmq_per_rad"]["paper"]
+    bound = rows["paper_cmq_newtonian_bound_per_rad"]
+    name = {"aeroshell": "aeroshell's", "iad": "IAD's"}[body]
+    if cmq <= bound:
+        return (f"The {name} Table 2 C_mQ = {cmq:.3f} satisfies the Newtonian bound C_mQ <= "
+                f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (PHYSICS.md s.3).")
+    return (f"The {name} Table 2 C_mQ = {cmq:.3f} violates the Newtonian bound C_mQ <= "
+            f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (PHYSICS.md s.3): no Newtonian body "
+            "with Table 2's slopes can reach it; see docs/aerodynamics.md.")
 
 
 def validation_section(root: Path) -> tuple[Section, list]:
@@ -82,7 +92,7 @@ def validation_section(root: Path) -> tuple[Section, list]:
         "Validation (Sec. III.A): rigid-body closed forms",
         ["The locked-hinge vehicle (one rigid body, coefficients transferred from C to the "
          "pair's centre of mass) is compared with the closed forms of PHYSICS.md s.8, "
-         "starting at alpha = 1 deg so the linear theory applies."],
+         f"starting at alpha = {settings.alpha_deg:g} deg so the linear theory applies."],
         [(["quantity", "closed form", "simulated", "difference", "tolerance", "result"], rows)],
         [(path.relative_to(root).as_posix(), "Simulated alpha(t) of the locked hinge in the "
           "paper's Mars free flight with the slowly-varying closed-form envelope "
@@ -144,9 +154,21 @@ def moment_section(root: Path, runs: list[NamedRun]) -> Section:
         "Fig 12: moments about the aeroshell centre of mass",
         ["Mean over the second half of the run [N m]: " + ", ".join(
             f"{k.replace('moment_', '').replace('_cm_nm', '')} {v:+.0f}"
-            for k, v in mean.items()) + ". The moment of the IAD drag transmitted through C "
-         "pitches the aeroshell up and outweighs the restoring aerodynamic and interface "
-         "moments, so the total stays positive and alpha diverges."],
+            for k, v in mean.items()) + ". " + moment_sentence(mean, run.regime.regime)],
         [],
         [("fig12a.png", "Fig 12a: components of the moment about the aeroshell CM."),
          ("fig12b.png", "Fig 12b: their total (gravity has no moment about the CM).")])
+
+
+def moment_sentence(mean: dict, regime: str) -> str:
+    """What the mean moments of Fig 12 show, stated from their values and signs."""
+    iad = mean["moment_iad_force_cm_nm"]
+    others = mean["moment_aero_cm_nm"] + mean["moment_interface_cm_nm"]
+    total = mean["moment_total_cm_nm"]
+    direction = "up (positive)" if iad > 0 else "down (negative)"
+    compare = "outweighs" if abs(iad) > abs(others) else "is outweighed by"
+    sign = "positive" if total > 0 else "negative" if total < 0 else "zero"
+    return (f"The moment of the IAD force transmitted through C pitches the aeroshell "
+            f"{direction} and {compare} the aerodynamic and interface moments together "
+            f"({others:+.0f} N m); the mean total is {sign} ({total:+.0f} N m), and the run's "
+            f"regime is {regime or 'unclassified'}.")

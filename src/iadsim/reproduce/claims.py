@@ -1,35 +1,81 @@
 """The paper's qualitative claims, each checked against the computed maps and runs.
 
-Every check states its measured evidence and its rule for "reproduced"; a claim that does
-not hold is reported as such, with what was found instead.
+Every claim is a measurement, a rule with named thresholds (the constants below) and a
+minimum count of valid cells.  It has one of three verdicts:
+
+- ``reproduced``: the rule holds even if every failed cell the claim needs disagreed;
+- ``not reproduced``: the rule fails even if every failed cell the claim needs agreed;
+- ``undetermined``: fewer valid cells (or runs) than the minimum, or the failed cells
+  decide the outcome.
+
+A cell is *valid* when its run succeeded (and, for the constant-velocity B, its eq-28 fit
+was accepted).  Failed cells are never counted as agreement: a claim's measurement is
+bounded with them counted both ways, and only a verdict that holds at both bounds is given.
 """
+
+from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-#: Thresholds of the rules below (fractions of map cells).
-MAJORITY = 0.9  # "a region is X": at least this fraction of its cells are X
-NEGLIGIBLE = 0.02  # "no effect": at most this fraction of cells change
+REPRODUCED = "reproduced"
+NOT_REPRODUCED = "not reproduced"
+UNDETERMINED = "undetermined"
+VERDICTS = (REPRODUCED, NOT_REPRODUCED, UNDETERMINED)
+
+#: Regime name of a cell whose solver failed (:func:`iadsim.reproduce.maps.as_maps`).
+FAILED = "failed"
+
+#: "a region is X": at least this fraction of its valid cells are X.
+MAJORITY = 0.9
+#: "no effect": at most this fraction of the cells change.
+NEGLIGIBLE = 0.02
+#: The stiff region of Figs 6-7a (kappa_hat at or above).
 HIGH_KAPPA_HAT = 100.0
+#: The soft region of Fig 7a / Fig 11 (kappa_hat at or below).
 LOW_KAPPA_HAT = 0.01
+#: The stiff part of Fig 7a that stable C_mQ stabilises (kappa_hat at or above).
+STIFF_KAPPA_HAT = 1.0
+#: Fewest valid cells (or eta_hat rows) a map measurement needs.
+MIN_VALID_CELLS = 3
+#: Fewest cells of a kind whose existence a claim asserts (stable cells, divergent cells).
+MIN_CELLS_OF_KIND = 1
+#: "the pitch-rate lag damps the motion": Fig 9's largest |Delta theta| exceeds this [deg].
+MIN_RATE_LAG_DEG = 0.05
+#: "does not diverge at constant velocity": |alpha| stays below this [deg] (the free-flight
+#: case's divergence stop, PHYSICS.md / presets).
+DIVERGENCE_ALPHA_DEG = 30.0
+#: "the two bodies move together": |Delta theta| and |alpha - alpha'| stay below this [deg].
+TOGETHER_DEG = 0.01
 
 
 @dataclass(frozen=True)
 class Claim:
+    """One claim's outcome: what was measured and why the verdict is what it is."""
+
+    name: str
     statement: str
     source: str
     evidence: str
-    reproduced: bool
+    verdict: str
+    reason: str
 
     def row(self) -> list[str]:
-        return [self.statement, self.source, self.evidence,
-                "reproduced" if self.reproduced else "not reproduced"]
+        return [self.statement, self.source, self.evidence, self.verdict, self.reason]
+
+    @property
+    def reproduced(self) -> bool:
+        return self.verdict == REPRODUCED
 
 
 @dataclass
 class Maps:
-    """Map data on a common (eta_hat, kappa_hat) grid: arrays are (n_eta, n_kappa)."""
+    """Map data on a common (eta_hat, kappa_hat) grid: arrays are (n_eta, n_kappa).
+
+    ``ff_regime`` and ``ff_regime_no_gravity`` hold regime names, ``"failed"`` where the
+    solver failed; ``cv_status`` the constant-velocity solver status per cell.
+    """
 
     kappa_hat: np.ndarray
     eta_hat: np.ndarray
@@ -39,92 +85,285 @@ class Maps:
     cv_max_abs_alpha_deg: np.ndarray
     ff_regime: dict  # cmq setting -> array of regime names
     ff_regime_no_gravity: np.ndarray
+    cv_status: np.ndarray | None = None
+
+    def cv_failed(self) -> np.ndarray:
+        if self.cv_status is None:
+            return np.zeros(self.cv_fit_b.shape, dtype=bool)
+        return np.asarray(self.cv_status) != "success"
 
 
-def _fraction(mask, within) -> tuple[int, int, float]:
-    count, total = int(np.sum(mask & within)), int(np.sum(within))
-    return count, total, (count / total if total else float("nan"))
+# ----------------------------------------------------------------------------- the rules
 
 
-def _columns(maps: Maps, predicate):
-    return np.broadcast_to(predicate(maps.kappa_hat)[None, :], maps.cv_fit_b.shape)
+@dataclass(frozen=True)
+class Test:
+    """One condition of a claim, evaluated with the failed cells counted against the claim
+    (``worst``) and for it (``best``); ``what`` names it for the reason."""
+
+    what: str
+    worst: bool
+    best: bool
+
+
+@dataclass(frozen=True)
+class Count:
+    """A measured count: ``valid`` cells measured, ``failed`` cells that the measurement
+    needs but could not use."""
+
+    what: str
+    valid: int
+    failed: int
+    minimum: int
+
+
+def share_at_least(what, agree, valid, failed, threshold) -> Test:
+    """At least ``threshold`` of the cells agree (failed cells in the denominator)."""
+    total = valid + failed
+    return Test(what, bool(total) and agree >= threshold * total,
+                bool(total) and agree + failed >= threshold * total)
+
+
+def changes_at_most(what, changed, valid, failed, threshold) -> Test:
+    """At most ``threshold`` of the cells change (failed cells may have changed)."""
+    total = valid + failed
+    return Test(what, changed + failed <= threshold * total, changed <= threshold * total)
+
+
+def at_least(what, count, failed, minimum) -> Test:
+    """At least ``minimum`` cells of a kind (a failed cell may have been one)."""
+    return Test(what, count >= minimum, count + failed >= minimum)
+
+
+def none_of(what, count, failed) -> Test:
+    """No cell of a kind (a failed cell may have been one)."""
+    return Test(what, count == 0 and failed == 0, count == 0)
+
+
+def single(what, holds: bool, known: bool) -> Test:
+    """A condition on one run: unknown when the run failed."""
+    return Test(what, known and holds, (not known) or holds)
+
+
+def judge(tests: list[Test], counts: list[Count]) -> tuple[str, str]:
+    """(verdict, reason) of a claim whose rule is the conjunction of ``tests``.
+
+    Too few valid cells for any count: undetermined.  Otherwise a test that fails even with
+    the failed cells counted for the claim: not reproduced; a test that holds only with
+    them counted for it: undetermined; else reproduced."""
+    short = [c for c in counts if c.valid < c.minimum]
+    if short:
+        return UNDETERMINED, "too few valid: " + "; ".join(
+            f"{c.what}: {c.valid}, fewer than the {c.minimum} needed"
+            + (f" ({c.failed} failed)" if c.failed else "") for c in short)
+    failing = [t.what for t in tests if not t.best]
+    if failing:
+        return NOT_REPRODUCED, "fails: " + "; ".join(failing)
+    open_tests = [t.what for t in tests if not t.worst]
+    if open_tests:
+        failed = sum(c.failed for c in counts)
+        return UNDETERMINED, (f"failed cells or runs decide it ({failed} failed): holds "
+                              "only if they agree: " + "; ".join(open_tests))
+    return REPRODUCED, "holds: " + "; ".join(t.what for t in tests)
+
+
+def _claim(name, statement, source, evidence, tests, counts) -> Claim:
+    verdict, reason = judge(tests, counts)
+    return Claim(name, statement, source, evidence, verdict, reason)
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _columns(maps: Maps, predicate) -> np.ndarray:
+    return np.broadcast_to(predicate(np.asarray(maps.kappa_hat))[None, :],
+                           np.shape(maps.cv_fit_b))
+
+
+def _valid_regime(regimes) -> np.ndarray:
+    regimes = np.asarray(regimes)
+    return (regimes != FAILED) & (regimes != "")
+
+
+def _percent(count, total) -> str:
+    return f"{100 * count / total:.0f} %" if total else "no cells"
+
+
+def _range(values) -> str:
+    values = np.asarray(values, dtype=float)
+    values = values[np.isfinite(values)]
+    return f"{values.min():+.3g} to {values.max():+.3g} 1/s" if values.size else "none"
+
+
+def _run(runs, figure):
+    return next(r for r in runs if r.figure == figure)
+
+
+def _run_known(run) -> bool:
+    return bool(run.trajectory.ok) and run.regime is not None and bool(run.regime.regime)
+
+
+# ----------------------------------------------------------------------------- the claims
 
 
 def stiff_constant_velocity(maps: Maps) -> Claim:
-    high = _columns(maps, lambda k: k >= HIGH_KAPPA_HAT) & maps.cv_accepted
-    count, total, share = _fraction(maps.cv_fit_b > 0, high)
-    return Claim("Highly stiff interfaces are statically stable but dynamically unstable "
-                 "(B > 0) at constant velocity", "Abstract; Sec. III.B, Fig 6",
-                 f"{count} of {total} accepted cells with kappa_hat >= {HIGH_KAPPA_HAT:g} have "
-                 f"B > 0 ({100 * share:.0f} %); B there spans "
-                 f"{np.nanmin(np.where(high, maps.cv_fit_b, np.nan)):+.3g} to "
-                 f"{np.nanmax(np.where(high, maps.cv_fit_b, np.nan)):+.3g} 1/s",
-                 bool(total and share >= MAJORITY))
+    high = _columns(maps, lambda k: k >= HIGH_KAPPA_HAT)
+    failed = maps.cv_failed() & high
+    valid = high & ~maps.cv_failed() & np.asarray(maps.cv_accepted, dtype=bool)
+    unaccepted = int(np.sum(high & ~maps.cv_failed())) - int(valid.sum())
+    agree = int(np.sum(valid & (np.asarray(maps.cv_fit_b) > 0)))
+    n_valid, n_failed = int(valid.sum()), int(failed.sum())
+    return _claim(
+        "stiff_constant_velocity",
+        "Highly stiff interfaces are statically stable but dynamically unstable (B > 0) at "
+        "constant velocity", "Abstract; Sec. III.B, Fig 6",
+        f"{agree} of {n_valid} accepted cells with kappa_hat >= {HIGH_KAPPA_HAT:g} have B > 0 "
+        f"({_percent(agree, n_valid)}); B there spans "
+        f"{_range(np.asarray(maps.cv_fit_b)[valid])}; {unaccepted} fits rejected, "
+        f"{n_failed} solver failures",
+        [share_at_least(f"B > 0 in at least {100 * MAJORITY:g} % of the cells", agree,
+                        n_valid, n_failed, MAJORITY)],
+        [Count(f"accepted cells with kappa_hat >= {HIGH_KAPPA_HAT:g}", n_valid, n_failed,
+               MIN_VALID_CELLS)])
 
 
 def stiff_free_flight(maps: Maps) -> Claim:
-    regimes = maps.ff_regime["neutral"]
+    regimes = np.asarray(maps.ff_regime["neutral"])
     high = _columns(maps, lambda k: k >= HIGH_KAPPA_HAT)
-    count, total, share = _fraction(regimes == "dynamically-unstable", high)
-    return Claim("Highly stiff interfaces are statically stable, dynamically unstable in free "
-                 "flight (the rigid-body behaviour)", "Abstract; Sec. III.C, Fig 7a",
-                 f"{count} of {total} free-flight cells with kappa_hat >= {HIGH_KAPPA_HAT:g} "
-                 f"are dynamically unstable ({100 * share:.0f} %)",
-                 bool(total and share >= MAJORITY))
+    valid = high & _valid_regime(regimes)
+    n_valid, n_failed = int(valid.sum()), int(np.sum(high & ~_valid_regime(regimes)))
+    agree = int(np.sum(valid & (regimes == "dynamically-unstable")))
+    return _claim(
+        "stiff_free_flight",
+        "Highly stiff interfaces are statically stable, dynamically unstable in free flight "
+        "(the rigid-body behaviour)", "Abstract; Sec. III.C, Fig 7a",
+        f"{agree} of {n_valid} free-flight cells with kappa_hat >= {HIGH_KAPPA_HAT:g} are "
+        f"dynamically unstable ({_percent(agree, n_valid)}); {n_failed} failed",
+        [share_at_least(f"dynamically unstable in at least {100 * MAJORITY:g} % of the cells",
+                        agree, n_valid, n_failed, MAJORITY)],
+        [Count(f"free-flight cells with kappa_hat >= {HIGH_KAPPA_HAT:g}", n_valid, n_failed,
+               MIN_VALID_CELLS)])
+
+
+def stiff_bodies_move_together(runs) -> Claim:
+    fig8 = _run(runs, "fig08")
+    known = bool(fig8.trajectory.ok)
+    lag = gap = float("nan")
+    if known:
+        lag = float(np.abs(fig8.trajectory["delta_theta_deg"]).max())
+        gap = float(np.abs(fig8.trajectory["alpha_deg"] - fig8.trajectory["alpha_iad_deg"])
+                    .max())
+    return _claim(
+        "stiff_bodies_move_together",
+        "At kappa_hat = 1000 the aeroshell and IAD angles of attack are the same and Delta "
+        "theta stays at zero", "Fig 8 caption",
+        f"max |dtheta| {lag:.2g} deg, max |alpha - alpha'| {gap:.2g} deg"
+        + ("" if known else f" (run failed: {fig8.trajectory.message})"),
+        [single(f"max |dtheta| < {TOGETHER_DEG:g} deg", lag < TOGETHER_DEG, known),
+         single(f"max |alpha - alpha'| < {TOGETHER_DEG:g} deg", gap < TOGETHER_DEG, known)],
+        [Count("Fig 8 run", int(known), int(not known), 1)])
 
 
 def moderate_stable(maps: Maps, runs) -> Claim:
-    fig9 = next(r for r in runs if r.figure == "fig09")
-    regimes = maps.ff_regime["neutral"]
+    fig9 = _run(runs, "fig09")
+    known = _run_known(fig9)
+    regimes = np.asarray(maps.ff_regime["neutral"])
+    ff_valid, ff_failed = int(_valid_regime(regimes).sum()), int((~_valid_regime(regimes)).sum())
     stable_ff = int(np.sum(regimes == "stable"))
-    stable_cv = int(np.sum((maps.cv_fit_b < 0) & maps.cv_accepted))
-    lag = float(np.abs(fig9.trajectory["delta_theta_deg"]).max())
-    ok = fig9.regime.regime == "stable" and stable_ff > 0 and stable_cv > 0 and lag > 0.05
-    return Claim("Moderately stiff interfaces are statically and dynamically stable through "
-                 "the damping of the pitch-rate lag", "Abstract; Sec. III.D, Fig 9",
-                 f"kappa_hat 3, eta_hat 2: {fig9.regime.regime}, amplitude "
-                 f"{fig9.regime.start_amplitude_deg:.2f} -> {fig9.regime.end_amplitude_deg:.2f}"
-                 f" deg, max |dtheta| {lag:.2f} deg; {stable_cv} constant-velocity cells with "
-                 f"B < 0; {stable_ff} stable free-flight cells", ok)
+    cv_valid = ~maps.cv_failed() & np.asarray(maps.cv_accepted, dtype=bool)
+    cv_failed = int(maps.cv_failed().sum())
+    stable_cv = int(np.sum((np.asarray(maps.cv_fit_b) < 0) & cv_valid))
+    lag = float(np.abs(fig9.trajectory["delta_theta_deg"]).max()) if fig9.trajectory.ok \
+        else float("nan")
+    regime = fig9.regime.regime if known else "failed"
+    amplitude = (f", amplitude {fig9.regime.start_amplitude_deg:.2f} -> "
+                 f"{fig9.regime.end_amplitude_deg:.2f} deg" if known else "")
+    return _claim(
+        "moderate_stable",
+        "Moderately stiff interfaces are statically and dynamically stable through the "
+        "damping of the pitch-rate lag", "Abstract; Sec. III.D, Fig 9",
+        f"kappa_hat 3, eta_hat 2: {regime}{amplitude}, max |dtheta| {lag:.2f} deg; "
+        f"{stable_cv} constant-velocity cells with B < 0; {stable_ff} stable free-flight "
+        "cells",
+        [single("Fig 9 is stable", regime == "stable", known),
+         single(f"Fig 9's max |dtheta| > {MIN_RATE_LAG_DEG:g} deg", lag > MIN_RATE_LAG_DEG,
+                known),
+         at_least(f"at least {MIN_CELLS_OF_KIND} constant-velocity cell with B < 0",
+                  stable_cv, cv_failed, MIN_CELLS_OF_KIND),
+         at_least(f"at least {MIN_CELLS_OF_KIND} stable free-flight cell", stable_ff,
+                  ff_failed, MIN_CELLS_OF_KIND)],
+        [Count("Fig 9 run", int(known), int(not known), 1),
+         Count("accepted constant-velocity cells", int(cv_valid.sum()), cv_failed,
+               MIN_VALID_CELLS),
+         Count("free-flight cells", ff_valid, ff_failed, MIN_VALID_CELLS)])
 
 
 def low_damping_destabilises(runs) -> Claim:
-    fig10 = next(r for r in runs if r.figure == "fig10")
-    return Claim("At moderate stiffness, removing interface damping brings back the dynamic "
-                 "instability", "Sec. III.D, Fig 10",
-                 f"kappa_hat 3, eta_hat 0.05: {fig10.regime.regime}, amplitude "
-                 f"{fig10.regime.start_amplitude_deg:.2f} -> "
-                 f"{fig10.regime.end_amplitude_deg:.2f} deg",
-                 fig10.regime.regime == "dynamically-unstable")
+    fig10 = _run(runs, "fig10")
+    known = _run_known(fig10)
+    found = (f"{fig10.regime.regime}, amplitude {fig10.regime.start_amplitude_deg:.2f} -> "
+             f"{fig10.regime.end_amplitude_deg:.2f} deg") if known \
+        else f"run failed ({fig10.trajectory.message})"
+    return _claim(
+        "low_damping_destabilises",
+        "At moderate stiffness, removing interface damping brings back the dynamic "
+        "instability", "Sec. III.D, Fig 10", f"kappa_hat 3, eta_hat 0.05: {found}",
+        [single("Fig 10 is dynamically unstable",
+                known and fig10.regime.regime == "dynamically-unstable", known)],
+        [Count("Fig 10 run", int(known), int(not known), 1)])
 
 
 def soft_diverges_in_free_flight_only(maps: Maps) -> Claim:
-    regimes = maps.ff_regime["neutral"]
+    regimes = np.asarray(maps.ff_regime["neutral"])
     low = _columns(maps, lambda k: k <= LOW_KAPPA_HAT)
-    count, total, share = _fraction(regimes == "divergent", low)
-    cv_max = float(np.nanmax(maps.cv_max_abs_alpha_deg))
-    ok = bool(total and count > 0 and cv_max < 30.0)
-    return Claim("Low stiffness and damping diverge in free flight, but not at constant "
-                 "velocity", "Abstract; Sec. III.C-D, Fig 11",
-                 f"{count} of {total} free-flight cells with kappa_hat <= {LOW_KAPPA_HAT:g} "
-                 f"diverge ({100 * share:.0f} %); the largest |alpha| anywhere in the "
-                 f"constant-velocity map is {cv_max:.1f} deg", ok)
+    ff_valid = low & _valid_regime(regimes)
+    n_ff, ff_failed = int(ff_valid.sum()), int(np.sum(low & ~_valid_regime(regimes)))
+    divergent = int(np.sum(ff_valid & (regimes == "divergent")))
+    cv_valid = low & ~maps.cv_failed()
+    n_cv, cv_failed = int(cv_valid.sum()), int(np.sum(low & maps.cv_failed()))
+    alpha = np.asarray(maps.cv_max_abs_alpha_deg, dtype=float)
+    large = int(np.sum(cv_valid & ~(alpha < DIVERGENCE_ALPHA_DEG)))
+    cv_max = float(np.nanmax(alpha[cv_valid])) if n_cv else float("nan")
+    return _claim(
+        "soft_diverges_in_free_flight_only",
+        "Low stiffness and damping diverge in free flight, but not at constant velocity",
+        "Abstract; Sec. III.C-D, Fig 11",
+        f"{divergent} of {n_ff} free-flight cells with kappa_hat <= {LOW_KAPPA_HAT:g} diverge "
+        f"({_percent(divergent, n_ff)}); at constant velocity the largest |alpha| there is "
+        f"{cv_max:.1f} deg ({large} of {n_cv} cells reach {DIVERGENCE_ALPHA_DEG:g} deg)",
+        [share_at_least(f"at least {100 * MAJORITY:g} % of the soft free-flight cells "
+                        "diverge", divergent, n_ff, ff_failed, MAJORITY),
+         none_of(f"no soft constant-velocity cell reaches |alpha| = "
+                 f"{DIVERGENCE_ALPHA_DEG:g} deg", large, cv_failed)],
+        [Count(f"free-flight cells with kappa_hat <= {LOW_KAPPA_HAT:g}", n_ff, ff_failed,
+               MIN_VALID_CELLS),
+         Count(f"constant-velocity cells with kappa_hat <= {LOW_KAPPA_HAT:g}", n_cv,
+               cv_failed, MIN_VALID_CELLS)])
 
 
 def stable_cmq_removes_instability(maps: Maps) -> Claim:
     """The region meant is the stiff one (kappa_hat >= 1) of Fig 7a; cells next to the
     divergent region are counted separately."""
-    stiff = _columns(maps, lambda k: k >= 1.0)
-    region = (maps.ff_regime["neutral"] == "dynamically-unstable") & stiff
-    remaining = int(np.sum(region & (maps.ff_regime["stable"] == "dynamically-unstable")))
-    elsewhere = int(np.sum(~stiff & (maps.ff_regime["stable"] == "dynamically-unstable")))
-    return Claim("Stable pitch damping removes the dynamically unstable region (stiff "
-                 "interfaces)", "Sec. III.C, Fig 7b",
-                 f"of the {int(region.sum())} dynamically unstable cells with kappa_hat >= 1 "
-                 f"at C_mQ = 0, {remaining} stay dynamically unstable with stable C_mQ; "
-                 f"{elsewhere} dynamically unstable cells with kappa_hat < 1 (beside the "
-                 "divergent region) with stable C_mQ",
-                 bool(region.sum()) and remaining <= NEGLIGIBLE * int(region.sum()))
+    neutral, stable = np.asarray(maps.ff_regime["neutral"]), np.asarray(maps.ff_regime["stable"])
+    stiff = _columns(maps, lambda k: k >= STIFF_KAPPA_HAT)
+    region = stiff & (neutral == "dynamically-unstable")
+    valid = region & _valid_regime(stable)
+    failed = int(np.sum(stiff & ~_valid_regime(neutral))) + int(np.sum(region & ~valid))
+    remaining = int(np.sum(valid & (stable == "dynamically-unstable")))
+    elsewhere = int(np.sum(~stiff & (stable == "dynamically-unstable")))
+    n_valid = int(valid.sum())
+    return _claim(
+        "stable_cmq_removes_instability",
+        "Stable pitch damping removes the dynamically unstable region (stiff interfaces)",
+        "Sec. III.C, Fig 7b",
+        f"of the {n_valid} dynamically unstable cells with kappa_hat >= {STIFF_KAPPA_HAT:g} at "
+        f"C_mQ = 0 (and computed with stable C_mQ), {remaining} stay dynamically unstable "
+        f"with stable C_mQ; {elsewhere} dynamically unstable cells with kappa_hat < "
+        f"{STIFF_KAPPA_HAT:g} (beside the divergent region) with stable C_mQ; {failed} failed",
+        [changes_at_most(f"at most {100 * NEGLIGIBLE:g} % stay dynamically unstable",
+                         remaining, n_valid, failed, NEGLIGIBLE)],
+        [Count(f"dynamically unstable cells with kappa_hat >= {STIFF_KAPPA_HAT:g}", n_valid,
+               failed, MIN_VALID_CELLS)])
 
 
 def _boundary(regimes, kappa_hat) -> np.ndarray:
@@ -140,59 +379,90 @@ def _boundary(regimes, kappa_hat) -> np.ndarray:
 
 
 def unstable_cmq_lowers_boundary(maps: Maps) -> Claim:
-    neutral = _boundary(maps.ff_regime["neutral"], maps.kappa_hat)
-    unstable = _boundary(maps.ff_regime["unstable"], maps.kappa_hat)
-    both = np.isfinite(neutral) & np.isfinite(unstable)
+    neutral_map = np.asarray(maps.ff_regime["neutral"])
+    unstable_map = np.asarray(maps.ff_regime["unstable"])
+    rows_ok = _valid_regime(neutral_map).all(axis=1) & _valid_regime(unstable_map).all(axis=1)
+    neutral = _boundary(neutral_map, maps.kappa_hat)
+    unstable = _boundary(unstable_map, maps.kappa_hat)
+    both = rows_ok & np.isfinite(neutral) & np.isfinite(unstable)
+    failed_rows = int((~rows_ok).sum())
     lower = int(np.sum(unstable[both] < neutral[both]))
     higher = int(np.sum(unstable[both] > neutral[both]))
-    count_n = int(np.sum(maps.ff_regime["neutral"] == "dynamically-unstable"))
-    count_u = int(np.sum(maps.ff_regime["unstable"] == "dynamically-unstable"))
+    count_n = int(np.sum(neutral_map == "dynamically-unstable"))
+    count_u = int(np.sum(unstable_map == "dynamically-unstable"))
+    failed_n = int(np.sum(~_valid_regime(neutral_map)))
+    failed_u = int(np.sum(~_valid_regime(unstable_map)))
     median = (f"; median boundary kappa_hat {np.median(neutral[both]):.3g} -> "
               f"{np.median(unstable[both]):.3g}") if both.any() else ""
-    return Claim("Unstable pitch damping lowers the boundary between the stable and the "
-                 "dynamically unstable regions", "Sec. III.C, Fig 7c",
-                 f"boundary lower in {lower}, higher in {higher} of {int(both.sum())} eta_hat "
-                 f"rows{median}; dynamically unstable cells {count_n} -> {count_u}",
-                 bool(both.any() and lower > 0 and higher == 0 and count_u >= count_n))
+    return _claim(
+        "unstable_cmq_lowers_boundary",
+        "Unstable pitch damping lowers the boundary between the stable and the dynamically "
+        "unstable regions", "Sec. III.C, Fig 7c",
+        f"boundary lower in {lower}, higher in {higher} of {int(both.sum())} eta_hat rows"
+        f"{median}; dynamically unstable cells {count_n} -> {count_u}; {failed_rows} rows "
+        "with failed cells",
+        [none_of("the boundary is higher in no row", higher, failed_rows),
+         at_least("the boundary is lower in at least one row", lower, failed_rows, 1),
+         Test("no fewer dynamically unstable cells with unstable C_mQ",
+              count_u >= count_n + failed_n, count_u + failed_u >= count_n)],
+        [Count("eta_hat rows with a boundary in both maps", int(both.sum()), failed_rows,
+               MIN_VALID_CELLS)])
 
 
 def divergence_boundary_unchanged(maps: Maps) -> Claim:
-    base = maps.ff_regime["neutral"] == "divergent"
-    changed = {name: int(np.sum((maps.ff_regime[name] == "divergent") != base))
-               for name in ("stable", "unstable")}
-    return Claim("Pitch damping does not move the boundary of the divergent region",
-                 "Sec. III.C, Figs 7b-c",
-                 f"cells whose divergent / not-divergent verdict changes: {changed['stable']} "
-                 f"(stable C_mQ), {changed['unstable']} (unstable C_mQ) of {base.size}",
-                 max(changed.values()) <= NEGLIGIBLE * base.size)
+    neutral = np.asarray(maps.ff_regime["neutral"])
+    base = neutral == "divergent"
+    tests, counts, found = [], [], []
+    for name in ("stable", "unstable"):
+        other = np.asarray(maps.ff_regime[name])
+        valid = _valid_regime(neutral) & _valid_regime(other)
+        changed = int(np.sum(valid & ((other == "divergent") != base)))
+        n_valid, failed = int(valid.sum()), int((~valid).sum())
+        found.append(f"{changed} of {n_valid} ({name} C_mQ, {failed} failed)")
+        tests.append(changes_at_most(f"at most {100 * NEGLIGIBLE:g} % of the cells change "
+                                     f"with {name} C_mQ", changed, n_valid, failed, NEGLIGIBLE))
+        counts.append(Count(f"cells computed at C_mQ = 0 and {name}", n_valid, failed,
+                            MIN_VALID_CELLS))
+    divergent = int(np.sum(base & _valid_regime(neutral)))
+    counts.append(Count("divergent cells at C_mQ = 0 (a boundary to move)", divergent,
+                        int(np.sum(~_valid_regime(neutral))), MIN_VALID_CELLS))
+    return _claim(
+        "divergence_boundary_unchanged",
+        "Pitch damping does not move the boundary of the divergent region",
+        "Sec. III.C, Figs 7b-c",
+        f"cells whose divergent / not-divergent verdict changes: {'; '.join(found)}; "
+        f"{divergent} divergent cells at C_mQ = 0", tests, counts)
 
 
 def gravity_negligible(maps: Maps) -> Claim:
-    changed = int(np.sum(maps.ff_regime["neutral"] != maps.ff_regime_no_gravity))
-    total = maps.ff_regime_no_gravity.size
-    return Claim("The effect of gravity on the stability regimes is negligible",
-                 "Abstract; Sec. III.C",
-                 f"{changed} of {total} free-flight cells change regime when gravity is "
-                 "switched off", changed <= NEGLIGIBLE * total)
+    on, off = np.asarray(maps.ff_regime["neutral"]), np.asarray(maps.ff_regime_no_gravity)
+    valid = _valid_regime(on) & _valid_regime(off)
+    changed = int(np.sum(valid & (on != off)))
+    n_valid, failed = int(valid.sum()), int((~valid).sum())
+    return _claim(
+        "gravity_negligible",
+        "The effect of gravity on the stability regimes is negligible", "Abstract; Sec. III.C",
+        f"{changed} of {n_valid} free-flight cells change regime when gravity is switched off"
+        f" ({failed} failed in either map)",
+        [changes_at_most(f"at most {100 * NEGLIGIBLE:g} % of the cells change regime",
+                         changed, n_valid, failed, NEGLIGIBLE)],
+        [Count("cells computed with and without gravity", n_valid, failed, MIN_VALID_CELLS)])
 
 
 def validation_identical(table) -> Claim:
-    worst = max(abs(row.relative_difference) / row.tolerance for row in table)
-    passed = sum(row.passed for row in table)
-    return Claim("The simulation at arbitrarily high stiffness matches the rigid-body closed "
-                 "form", "Sec. III.A",
-                 f"{passed} of {len(table)} comparisons within tolerance; worst difference "
-                 f"{worst:.2f} x its tolerance", passed == len(table))
-
-
-def stiff_bodies_move_together(runs) -> Claim:
-    fig8 = next(r for r in runs if r.figure == "fig08")
-    lag = float(np.abs(fig8.trajectory["delta_theta_deg"]).max())
-    gap = float(np.abs(fig8.trajectory["alpha_deg"] - fig8.trajectory["alpha_iad_deg"]).max())
-    return Claim("At kappa_hat = 1000 the aeroshell and IAD angles of attack are the same "
-                 "and Delta theta stays at zero", "Fig 8 caption",
-                 f"max |dtheta| {lag:.2g} deg, max |alpha - alpha'| {gap:.2g} deg",
-                 lag < 0.01 and gap < 0.01)
+    known = [row for row in table if np.isfinite(row.relative_difference)]
+    failed = len(table) - len(known)
+    passed = sum(bool(row.passed) for row in known)
+    worst = max((abs(row.relative_difference) / row.tolerance for row in known),
+                default=float("nan"))
+    return _claim(
+        "validation_identical",
+        "The simulation at arbitrarily high stiffness matches the rigid-body closed form",
+        "Sec. III.A",
+        f"{passed} of {len(known)} comparisons within tolerance ({failed} not computed); "
+        f"worst difference {worst:.2f} x its tolerance",
+        [none_of("every comparison within its tolerance", len(known) - passed, failed)],
+        [Count("closed-form comparisons", len(known), failed, 1)])
 
 
 def evaluate(maps: Maps, runs, validation_table) -> list[Claim]:
@@ -209,3 +479,18 @@ def evaluate(maps: Maps, runs, validation_table) -> list[Claim]:
         gravity_negligible(maps),
         validation_identical(validation_table),
     ]
+
+
+def failing(claims: list[Claim]) -> list[Claim]:
+    """The claims that are not reproduced or undetermined."""
+    return [c for c in claims if c.verdict != REPRODUCED]
+
+
+def summary(claims: list[Claim]) -> str:
+    """One sentence: how many claims reproduced, and which did not, with why."""
+    counts = {verdict: sum(c.verdict == verdict for c in claims) for verdict in VERDICTS}
+    text = (f"{counts[REPRODUCED]} of {len(claims)} claims reproduced, "
+            f"{counts[NOT_REPRODUCED]} not reproduced, {counts[UNDETERMINED]} undetermined.")
+    for claim in failing(claims):
+        text += f" {claim.name} is {claim.verdict} ({claim.reason})."
+    return text

@@ -35,26 +35,31 @@ SWEEPS = {
 }
 
 
-def sweep_spec(name: str, grid: Grid):
+def sweep_spec(name: str, grid: Grid, solver=None):
+    """The spec of sweep ``name``; ``solver``: :class:`iadsim.backends.BackendOptions`
+    (default: the backend's defaults)."""
     from iadsim.sweep import Axis, SweepSpec
 
     case, base = SWEEPS[name]
     axes = (Axis.log("eta_hat", *ETA_HAT_RANGE, grid.n_eta),
             Axis.log("kappa_hat", *KAPPA_HAT_RANGE, grid.n_kappa))
-    return SweepSpec(case=case, axes=axes, base=base)
+    if solver is None:
+        return SweepSpec(case=case, axes=axes, base=base)
+    return SweepSpec(case=case, axes=axes, base=base, solver=solver)
 
 
 def compute(root: Path, grid: Grid, show_progress: bool = True,
-            workers: int | None = None) -> dict:
+            workers: int | None = None, solver=None) -> dict:
     """Run (or resume) every sweep; returns name -> (dataset, summary).
 
     ``workers=1`` computes in this process, where the compiled batch programs are shared
-    by every sweep of the same case (the quick grid is dominated by compilation)."""
+    by every sweep of the same case (the quick grid is dominated by compilation).
+    ``solver`` overrides the sweeps' :class:`iadsim.backends.BackendOptions`."""
     from iadsim.sweep import run_sweep
 
     out = {}
     for name in SWEEPS:
-        spec = sweep_spec(name, grid)
+        spec = sweep_spec(name, grid, solver)
         with tqdm(total=spec.size, desc=name, unit="case", disable=not show_progress,
                   leave=True) as bar:
             def progress(done, total, bar=bar):
@@ -92,6 +97,7 @@ def as_maps(results: dict) -> Maps:
         cv_max_abs_alpha_deg=_array(cv, "max_abs_alpha_deg"),
         ff_regime=regimes,
         ff_regime_no_gravity=_regimes(results["gravity_off_free_flight_neutral"][0]),
+        cv_status=_array(cv, "status").astype(str),
     )
 
 

@@ -46,7 +46,7 @@ line-height:1.45;color:#222}table{border-collapse:collapse;margin:1em 0;font-siz
 td,th{border:1px solid #bbb;padding:4px 8px;text-align:left;vertical-align:top}
 th{background:#eee}img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}
 figcaption{font-style:italic;font-size:90%}.yes{color:#1a7a2e;font-weight:bold}
-.no{color:#b02a2a;font-weight:bold}"""
+.no{color:#b02a2a;font-weight:bold}.open{color:#a86400;font-weight:bold}"""
 
 
 def _cell(text: str) -> str:
@@ -55,6 +55,8 @@ def _cell(text: str) -> str:
         return f'<td class="yes">{escaped}</td>'
     if text in ("not reproduced", "FAIL"):
         return f'<td class="no">{escaped}</td>'
+    if text == "undetermined":
+        return f'<td class="open">{escaped}</td>'
     return f"<td>{escaped}</td>"
 
 

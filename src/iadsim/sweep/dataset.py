@@ -191,7 +191,8 @@ def write_netcdf(dataset, path: Path | str) -> Path:
 def write_csv(dataset, path: Path | str) -> Path:
     """Flat CSV: one row per case, the coordinates first, then every scalar variable."""
     path = Path(path)
-    scalar = [name for name, var in dataset.data_vars.items() if "mode" not in var.dims]
+    scalar = [name for name, var in dataset.data_vars.items()
+              if "mode" not in var.dims and "sample" not in var.dims]
     frame = dataset[scalar].to_dataframe().reset_index()
     temp = _atomic_path(path)
     try:

@@ -34,6 +34,7 @@ from iadsim.backends import STATUSES, TERMINATIONS
 from iadsim.errors import InputError
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep import history
 from iadsim.sweep.spec import SweepSpec, from_json
 from iadsim.sweep.store import ChunkStore, default_directory
 
@@ -199,7 +200,8 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
     Returns
     -------
     dict
-        ``case_index`` plus every variable of :data:`iadsim.sweep.dataset.RESULTS`.
+        ``case_index``, every variable of :data:`iadsim.sweep.dataset.RESULTS` and the
+        decimated histories (:mod:`iadsim.sweep.history`, arrays (cases, samples)).
     """
     from iadsim.backends import jax_backend as jb
 
@@ -211,6 +213,7 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
                              np.full(spec.chunk_size - cases.size, cases.size - 1)])
     result = jb.solve_batch(batch.take(padded), spec.solver, chunk.solver)
     out = sweep_dataset.empty_results(cases.size)
+    out.update(history.empty(cases.size))
     out["case_index"] = cases
     out["spectral_radius_per_s"][:] = np.asarray(radius, dtype=float)
     for row in range(cases.size):
@@ -224,6 +227,7 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
         out["solver"][row] = chunk.solver
         out["num_steps"][row] = result.num_steps[row]
         out["num_rejected"][row] = result.num_rejected[row]
+        history.fill(out, row, *result.history(row))
         if status != "success":
             out["fit_reason"][row] = f"solver failed: {result.message[row]}"
             continue
@@ -410,13 +414,16 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
         return None, SweepSummary(failures=-1, wall_time_s=time.perf_counter() - started,
                                   **summary)
     arrays = sweep_dataset.empty_results(spec.size)
+    histories = history.empty(spec.size)
     for chunk in chunks:
         part = store.read(chunk.index) if store else results[chunk.index]
         where = np.asarray(part["case_index"], dtype=np.int64)
         for name in arrays:
             arrays[name][where] = part[name]
+        history.scatter(histories, part, where)
     dataset = sweep_dataset.assemble(spec, arrays, _interface_values(spec),
-                                     sweep_cases.describe_base(spec))
+                                     sweep_cases.describe_base(spec),
+                                     extra=history.dataset_variables(histories, spec.shape))
     failures = int(np.sum(arrays["status"] != "success"))
     if output is not None:
         sweep_dataset.write_netcdf(dataset, output)
