@@ -17,6 +17,7 @@ COMMAND_MODULES = (
     "iadsim.cli.sweep_cmd",
     "iadsim.cli.rerun_cmd",
     "iadsim.cli.reproduce_cmd",
+    "iadsim.cli.report_cmd",
 )
 
 

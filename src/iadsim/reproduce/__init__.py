@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from iadsim import __version__
+from iadsim.explorer import page as explorer_page
 from iadsim.reproduce import cases, claims, maps, report
 
 
@@ -62,13 +63,16 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
         "About this run",
         [f"iadsim {__version__}; {'quick' if quick else 'full'} grid "
          f"({grid.n_kappa} x {grid.n_eta} per map); wall time {wall:.0f} s. Data files are "
-         "under data/: the sweeps as NetCDF (with their resumable chunk stores), the named "
-         "runs as CSV."])
+         "under data/: the sweeps as NetCDF (with their resumable chunk stores, and a "
+         "decimated alpha(t) and Delta theta(t) per cell), the named runs as CSV. In "
+         "report.html every map is interactive: hover a cell for its values, click it for "
+         "its time history, switch the colour between fitted B, linearised B and regime, "
+         "zoom and pan; the static PNG figures follow each map, folded."])
     sections = [about, claim_section, table2, validation, *map_sections[:2],
                 cases.time_history_section(root, runs), cases.moment_section(root, runs),
                 map_sections[2]]
     markdown, page = report.write(root, "iadsim: reproduction of the aeroshell-IAD paper",
-                                  sections)
+                                  sections, explorer_page.scripts(maps.payloads(results)))
     (root / "data" / "claims.json").write_text(json.dumps(
         [c.__dict__ for c in verdicts], indent=2))
     return Reproduction(markdown, page, verdicts, wall)

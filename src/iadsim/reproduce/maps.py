@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from iadsim.explorer.page import explorer
 from iadsim.reproduce import figures
 from iadsim.reproduce.claims import Maps
 from iadsim.reproduce.report import Section
@@ -101,6 +102,23 @@ def as_maps(results: dict) -> Maps:
     )
 
 
+#: name -> title of each sweep's interactive map.
+TITLES = {
+    "fig06_constant_velocity": "Fig 6: constant velocity, C_mQ = 0",
+    "fig07a_free_flight_neutral": "Fig 7a: free flight, C_mQ = 0",
+    "fig07b_free_flight_stable": "Fig 7b: free flight, C_mQ < 0 (stable)",
+    "fig07c_free_flight_unstable": "Fig 7c: free flight, C_mQ > 0 (unstable)",
+    "gravity_off_free_flight_neutral": "free flight without gravity, C_mQ = 0",
+}
+
+
+def payloads(results: dict) -> dict:
+    """name -> the interactive map data (:func:`iadsim.explorer.map_payload`) of each sweep."""
+    from iadsim.explorer import map_payload
+
+    return {name: map_payload(results[name][0], TITLES[name]) for name in SWEEPS}
+
+
 def _counts(regimes) -> str:
     names, counts = np.unique(np.asarray(regimes), return_counts=True)
     return ", ".join(f"{n} {c}" for n, c in zip(names, counts, strict=True))
@@ -123,7 +141,8 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
          f"cells: {gap:.2g} 1/s. Sweep wall time {cv_summary.wall_time_s:.1f} s, "
          f"{cv_summary.failures} solver failures."],
         [], [("fig06.png", "Left: fitted B of the lower-frequency mode (eq 28) with the "
-              "B = 0 line. Right: real part of the matching linearised eigenvalue.")])
+              "B = 0 line. Right: real part of the matching linearised eigenvalue.")],
+        [explorer("explore-fig06", "fig06_constant_velocity", "b_fit")])
     regime_sets = {
         "a: $C_{m_Q}$ = 0": maps.ff_regime["neutral"],
         "b: $C_{m_Q}$ < 0 (stable)": maps.ff_regime["stable"],
@@ -138,7 +157,10 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
         ["Regimes from the amplitude measure of docs/analysis.md; 'failed' cells (solver "
          "failure) are shown grey and listed."], [(["map", "cells per regime"], rows)],
         [("fig07.png", "Free-flight regimes over kappa_hat x eta_hat for neutral, stable and "
-          "unstable pitch damping.")])
+          "unstable pitch damping.")],
+        [explorer(f"explore-fig07{letter}", name, "regime") for letter, name in (
+            ("a", "fig07a_free_flight_neutral"), ("b", "fig07b_free_flight_stable"),
+            ("c", "fig07c_free_flight_unstable"))])
     figures.regime_maps(k, e, {"gravity on": maps.ff_regime["neutral"],
                                "gravity off": maps.ff_regime_no_gravity},
                         root / "gravity.png")
@@ -147,5 +169,8 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
         "Gravity: free-flight regimes with and without gravity (C_mQ = 0)",
         [f"{changed} of {maps.ff_regime_no_gravity.size} cells change regime when gravity is "
          "switched off."], [],
-        [("gravity.png", "Free-flight regime maps with gravity (left) and without (right).")])
+        [("gravity.png", "Free-flight regime maps with gravity (left) and without (right).")],
+        [explorer("explore-gravity-on", "fig07a_free_flight_neutral", "regime",
+                  "free flight with gravity, C_mQ = 0 (the data of Fig 7a)"),
+         explorer("explore-gravity-off", "gravity_off_free_flight_neutral", "regime")])
     return [fig6, fig7, gravity]
