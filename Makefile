@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run quick simulate test lint clean
+.PHONY: run quick simulate test chromium lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,7 +21,11 @@ quick: $(STAMP)
 simulate: $(STAMP)
 	$(BIN)/iadsim simulate --case free-flight --kappa-hat 3 --eta-hat 2 --cmq neutral -o out/free-flight-k3-e2.csv
 
-test: $(STAMP)
+# The browser tests of the interactive reports need Debian's headless Chromium.
+chromium:
+	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium)
+
+test: $(STAMP) chromium
 	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadfile -q
 
 lint: $(STAMP)

@@ -145,11 +145,11 @@ def assert_tooltip_matches(tooltip: dict, cell) -> None:
     }
     for label, value in expected.items():
         value = float(value)
-        assert number(tooltip[label]) == pytest.approx(value, rel=6e-4), label
+        assert number(tooltip[label]) == pytest.approx(value, rel=6e-4, nan_ok=True), label
     b = float(cell["b_long_per_s"])
     omega = float(cell["omega1_rad_s"] if float(cell["b1_per_s"]) == b else cell["omega2_rad_s"])
-    assert number(tooltip["omega [rad/s]"]) == pytest.approx(omega, rel=6e-4)
-    assert number(tooltip["R^2"]) == pytest.approx(float(cell["r2"]), abs=1e-6)
+    assert number(tooltip["omega [rad/s]"]) == pytest.approx(omega, rel=6e-4, nan_ok=True)
+    assert number(tooltip["R^2"]) == pytest.approx(float(cell["r2"]), abs=1e-6, nan_ok=True)
     assert tooltip["accepted"] == ("yes" if bool(cell["fit_accepted"]) else "no")
     for label, name in (("regime", "regime"), ("termination", "termination"),
                         ("solver status", "status")):

@@ -49,15 +49,15 @@ def test_colour_switch_zero_line_and_zoom(report, report_page):
     (explorer,) = report_page.open(path)
     page = report_page.page
     fitted = report_page.map_data(explorer)
-    assert [t["type"] for t in fitted] == ["heatmap", "contour"]
+    assert [t["type"] for t in fitted] == ["heatmap", "heatmap", "contour"]
     page.select_option(f"#{explorer} select.ex-colour", "b_linear")
     page.wait_for_timeout(200)
     linear = report_page.map_data(explorer)
     expected = dataset["linear_decay_per_s"].transpose("eta_hat", "kappa_hat").values
-    np.testing.assert_allclose(np.array(linear[0]["z"], dtype=float), expected, rtol=1e-6)
+    np.testing.assert_allclose(np.array(linear[1]["z"], dtype=float), expected, rtol=1e-6)
     page.uncheck(f"#{explorer} input.ex-zero")
     page.wait_for_timeout(200)
-    assert [t["type"] for t in report_page.map_data(explorer)] == ["heatmap"]
+    assert [t["type"] for t in report_page.map_data(explorer)] == ["heatmap", "heatmap"]
     before = report_page.x_range(explorer)
     x0, y0 = report_page.centre(explorer, 0, 0)
     x1, y1 = report_page.centre(explorer, 2, 2)

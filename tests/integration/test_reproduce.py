@@ -1,13 +1,16 @@
-"""``iadsim reproduce --quick`` end to end: the report references only real PNG files and
-every claim row carries evidence and a verdict."""
+"""``iadsim reproduce --quick`` end to end: the report references only real PNG files,
+every claim row carries evidence, a verdict and its reason, the exit status follows the
+verdicts, and every map of report.html is interactive in a real browser."""
 
 import json
 import re
 
+import numpy as np
 import pytest
 
 from iadsim.cli import main
 from iadsim.reproduce.claims import VERDICTS
+from iadsim.sweep import dataset as sweep_dataset
 
 #: How judge() words the reason of each verdict.
 REASON_START = {"reproduced": "holds: ", "not reproduced": "fails: ",
@@ -72,3 +75,31 @@ def test_rerun_reuses_finished_sweeps(quick_run, capsys):
     assert main(["reproduce", "--quick", "--no-progress", "-o", str(reproduced)]) == exit_code
     after = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
     assert before and before == after  # no chunk recomputed
+
+
+#: The report's interactive maps: explorer id -> sweep.
+EXPLORERS = {
+    "explore-fig06": "fig06_constant_velocity",
+    "explore-fig07a": "fig07a_free_flight_neutral",
+    "explore-fig07b": "fig07b_free_flight_stable",
+    "explore-fig07c": "fig07c_free_flight_unstable",
+    "explore-gravity-on": "fig07a_free_flight_neutral",
+    "explore-gravity-off": "gravity_off_free_flight_neutral",
+}
+#: Report size limit [bytes] (the issue's ~15 MB for the default report).
+MAX_REPORT_BYTES = 15e6
+
+
+def test_every_map_is_interactive_in_a_browser(reproduced, report_page, check_tooltip,
+                                               check_history):
+    page = reproduced / "report.html"
+    assert page.stat().st_size < MAX_REPORT_BYTES
+    assert set(report_page.open(page)) == set(EXPLORERS)
+    for explorer, (row, column) in (("explore-fig06", (2, 4)), ("explore-fig07a", (1, 3)),
+                                    ("explore-gravity-off", (4, 0))):
+        dataset = sweep_dataset.read(reproduced / "data" / f"{EXPLORERS[explorer]}.nc")
+        cell = dataset.isel(eta_hat=row, kappa_hat=column)
+        check_tooltip(report_page.hover(explorer, row, column), cell)
+        check_history(report_page.click(explorer, row, column), cell,
+                      float(np.nanmax(dataset["history_time_s"])))
+    report_page.assert_clean()

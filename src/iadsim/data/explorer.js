@@ -120,9 +120,16 @@
       extra = { colorscale: "RdBu", zmid: 0,
                 colorbar: { title: { text: "B [1/s]", side: "right" } } };
     }
-    const traces = [Object.assign({
-      type: "heatmap", x: p.x.position, y: p.y.position, z: z, text: ex.text,
-      hovertemplate: "%{text}<extra></extra>", hoverongaps: true, name: "map",
+    // A grey layer under the colours carries the tooltips, so masked (NaN) cells, a
+    // rejected fit or a failed run, still show their values and can be clicked.
+    const zeros = grid(p, new Array(n).fill(0));
+    const traces = [{
+      type: "heatmap", x: p.x.position, y: p.y.position, z: zeros, text: ex.text,
+      hovertemplate: "%{text}<extra></extra>", name: "cells", showscale: false,
+      colorscale: [[0, config.masked], [1, config.masked]],
+    }, Object.assign({
+      type: "heatmap", x: p.x.position, y: p.y.position, z: z, hoverinfo: "skip",
+      name: p.colours[key][0],
     }, extra)];
     if (ex.zeroLine) {
       const bField = key === "b_linear" ? "linear_decay_per_s" :
@@ -210,7 +217,7 @@
     await emptySeries(ex, p.history ? "click a cell for alpha(t) and Delta theta(t)"
                                     : "no history stored with this sweep");
     ex.mapDiv.on("plotly_click", function (event) {
-      const point = event.points.find(function (pt) { return pt.data.type === "heatmap"; });
+      const point = event.points.find(function (pt) { return pt.curveNumber === 0; });
       if (point) select(ex, point.pointNumber[0], point.pointNumber[1]);
     });
     ex.select = function (row, column) { return select(ex, row, column); };

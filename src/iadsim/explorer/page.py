@@ -19,6 +19,10 @@ pre.spec{font-size:80%;background:#f6f6f6;padding:.5em;overflow-x:auto}
 @media print{.ex-controls{display:none}}"""
 
 
+#: Colour of cells without a value in the chosen field (rejected fit, failed run).
+MASKED_COLOUR = "#d9d9d9"
+
+
 def plotly_script() -> str:
     """Plotly's JavaScript as an inline ``<script>`` (about 4.8 MB)."""
     from plotly.offline import get_plotlyjs
@@ -35,7 +39,8 @@ def _config() -> dict:
     from iadsim.plotting import REGIME_STYLE
 
     regimes = [[name, label, colour] for name, (label, colour) in REGIME_STYLE.items()]
-    return {"regimes": regimes + [["unclassified", "not classified", "#ffffff"]]}
+    return {"regimes": regimes + [["unclassified", "not classified", "#ffffff"]],
+            "masked": MASKED_COLOUR}
 
 
 def explorer(element_id: str, payload_key: str, colour: str = "b_fit",
