@@ -54,7 +54,7 @@ def test_colour_switch_zero_line_and_zoom(report, report_page):
     page.wait_for_timeout(200)
     linear = report_page.map_data(explorer)
     expected = dataset["linear_decay_per_s"].transpose("eta_hat", "kappa_hat").values
-    np.testing.assert_allclose(np.array(linear[1]["z"], dtype=float), expected, rtol=1e-6)
+    np.testing.assert_allclose(np.array(linear[1]["z"], dtype=float), expected, rtol=1e-4)
     page.uncheck(f"#{explorer} input.ex-zero")
     page.wait_for_timeout(200)
     assert [t["type"] for t in report_page.map_data(explorer)] == ["heatmap", "heatmap"]

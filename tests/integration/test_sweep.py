@@ -9,6 +9,7 @@ import xarray as xr
 
 from iadsim.cli import main
 from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep.history import SAMPLES
 from iadsim.sweep.run import run_sweep
 from iadsim.sweep.spec import Axis, SweepSpec, from_json
 from iadsim.sweep.store import ChunkStore
@@ -36,7 +37,7 @@ def reference(tmp_path_factory):
 def test_dataset_has_named_dimensions_units_and_the_config(reference):
     path, dataset, summary = reference
     assert summary.complete and summary.cases == 9 and summary.failures == 0
-    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 3}
+    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 3, "sample": SAMPLES}
     for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "r2", "fit_accepted",
                  "linear_decay_per_s", "regime", "final_time_s", "termination", "status"):
         assert dataset[name].dims == ("kappa_hat", "eta_hat")
@@ -97,7 +98,7 @@ def test_list_dimension_and_other_parameters(tmp_path):
                      points=(Axis("kappa_hat", (0.1, 1.0)), Axis("initial.alpha_deg", (2.0, 6.0))),
                      chunk_size=4, fit=False)
     dataset, _ = run_sweep(spec, workers=1)
-    assert dataset.sizes == {"point": 2}
+    assert dataset.sizes == {"point": 2, "sample": SAMPLES}
     assert dataset["initial__alpha_deg"].dims == ("point",)
     assert dataset["initial__alpha_deg"].attrs["units"] == "deg"
     # A 0.5 s free flight starts at the given alpha and moves away from it.
@@ -139,7 +140,7 @@ def test_cli_writes_netcdf_and_csv_with_a_summary(tmp_path, capsys):
     assert "6 cases (6 computed), 0 failed, wall time" in captured.out
     assert "case" in captured.err  # the progress bar counts cases
     dataset = sweep_dataset.read(out)
-    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2}
+    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2, "sample": SAMPLES}
     frame = __import__("pandas").read_csv(out.with_suffix(".csv"))
     assert len(frame) == 6 and {"kappa_hat", "eta_hat", "b_long_per_s",
                                 "kappa_nm_per_rad"} <= set(frame.columns)

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from iadsim.sweep.history import SAMPLES
 from iadsim.sweep.run import run_sweep
 from iadsim.sweep.spec import Axis, SweepSpec
 
@@ -34,7 +35,7 @@ def test_local_cluster_matches_serial(tmp_path):
 def test_local_cluster_option_starts_and_stops_its_own_cluster(tmp_path):
     dataset, summary = run_sweep(spec(), tmp_path / "own.nc", cluster_workers=2)
     assert summary.runner == "dask" and summary.complete and summary.failures == 0
-    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2}
+    assert dataset.sizes == {"kappa_hat": 3, "eta_hat": 2, "sample": SAMPLES}
 
 
 @pytest.mark.parametrize("address, cause", [("no port here", "ValueError"),

@@ -14,10 +14,26 @@
   const payloads = {};
   window.iadsimExplorers = {};
 
+  function expand(fields) {
+    // text fields come as {categories, codes}; the fitted B of accepted fits is derived
+    for (const name of Object.keys(fields)) {
+      const f = fields[name];
+      if (f && f.categories) fields[name] = f.codes.map(function (c) { return f.categories[c]; });
+    }
+    if (fields.b_long_per_s) {
+      fields.b_fit_accepted = fields.b_long_per_s.map(function (b, i) {
+        return !fields.fit_accepted || fields.fit_accepted[i] === "yes" ? b : null;
+      });
+    }
+    return fields;
+  }
+
   function payload(key) {
     if (!(key in payloads)) {
       const node = document.getElementById("iadsim-payload-" + key);
-      payloads[key] = { data: JSON.parse(node.textContent), histories: null };
+      const data = JSON.parse(node.textContent);
+      data.fields = expand(data.fields);
+      payloads[key] = { data: data, histories: null };
     }
     return payloads[key];
   }

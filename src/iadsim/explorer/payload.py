@@ -1,6 +1,9 @@
 """A sweep dataset as the data of an interactive map: per-cell values for the tooltip, the
 colour fields, and the decimated histories packed small.
 
+Numbers keep :data:`DEFAULT_DIGITS` significant digits, text fields are category codes,
+and the fitted B of accepted fits only (``b_fit_accepted``) is derived on the page.
+
 Histories (:mod:`iadsim.sweep.history`) are packed per map as three little-endian blocks,
 compressed together with zlib and base64-encoded: time as uint16 (fraction of the map's
 longest run), alpha and Delta theta as int16 scaled per cell by its largest magnitude.
@@ -127,14 +130,21 @@ def _cells(cut, name, y, x):
     return values.reshape(1, -1) if y is None else values
 
 
-def _field(values) -> list:
+#: Significant digits kept of each numeric field (the tooltip shows 4; R^2 six decimals).
+DIGITS = {"r2": 8}
+DEFAULT_DIGITS = 6
+
+
+def _field(name, values):
+    """A field as numbers (None for NaN), or text as {categories, codes} (compact)."""
     if values is None:
         return None
-    if values.dtype.kind == "b":
-        return ["yes" if v else "no" for v in values.ravel()]
-    if values.dtype.kind in "USO":
-        return [str(v) for v in values.ravel()]
-    return _round(values)
+    if values.dtype.kind in "bUSO":
+        text = np.where(values, "yes", "no") if values.dtype.kind == "b" else values
+        categories, codes = np.unique(np.asarray(text).astype(str).ravel(),
+                                      return_inverse=True)
+        return {"categories": categories.tolist(), "codes": codes.tolist()}
+    return _round(values, DIGITS.get(name, DEFAULT_DIGITS))
 
 
 def pack_histories(cut, y, x) -> dict | None:
@@ -173,10 +183,10 @@ def map_payload(dataset, title: str, selection: dict | None = None) -> dict:
     """Everything the page needs to draw one map of ``dataset`` (a cut by ``selection``)."""
     y, x, _ = map_dimensions(dataset)
     cut = dataset.isel(selection or {})
-    fields = {name: _field(_cells(cut, name, y, x)) for _, name, _ in TOOLTIP}
-    for _, name in COLOURS.values():
-        fields.setdefault(name, _field(_cells(cut, name, y, x)))
-    colours = [key for key, (_, name) in COLOURS.items() if fields[name] is not None]
+    fields = {name: _field(name, _cells(cut, name, y, x)) for _, name, _ in TOOLTIP}
+    available = {name: fields.get(name) is not None or _cells(cut, name, y, x) is not None
+                 for _, name in COLOURS.values()}
+    colours = [key for key, (_, name) in COLOURS.items() if available[name]]
     if not colours:
         raise InputError("dataset", "hold B or regime results to map", sorted(cut.data_vars))
     return {
