@@ -55,8 +55,7 @@ def compare_cases(reference, faulted, exact=True):
             assert np.array_equal(np.isnan(want), np.isnan(got)), name
             finite = ~np.isnan(want)
             if exact:
-                assert np.array_equal(want[finite].view(np.uint64),
-                                      got[finite].view(np.uint64)), name
+                assert want[finite].tobytes() == got[finite].tobytes(), name
             else:
                 np.testing.assert_allclose(got[finite], want[finite], rtol=1e-7, atol=1e-12,
                                            err_msg=name)

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from iadsim.analysis.fit import PAPER_R2_THRESHOLD
 from iadsim.explorer.page import explorer
 from iadsim.reproduce import figures
 from iadsim.reproduce.claims import Maps
@@ -137,8 +138,9 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
         "Fig 6: constant-velocity decay constant B (C_mQ = 0)",
         [f"{len(k)} x {len(e)} cells, kappa_hat {k[0]:g}-{k[-1]:g}, eta_hat {e[0]:g}-"
          f"{e[-1]:g} (log). {accepted} of {maps.cv_fit_b.size} eq-28 fits accepted "
-         f"(R^2 > 0.99); the rest are masked (x). Largest |B_fit - Re(lambda)| over accepted "
-         f"cells: {gap:.2g} 1/s. Sweep wall time {cv_summary.wall_time_s:.1f} s, "
+         f"(R^2 > {PAPER_R2_THRESHOLD:g}); the rest are masked (x). Largest "
+         f"|B_fit - Re(lambda)| over accepted cells: {gap:.2g} 1/s. Sweep wall time "
+         f"{cv_summary.wall_time_s:.1f} s, "
          f"{cv_summary.failures} solver failures."],
         [], [("fig06.png", "Left: fitted B of the lower-frequency mode (eq 28) with the "
               "B = 0 line. Right: real part of the matching linearised eigenvalue.")],
