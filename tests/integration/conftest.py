@@ -57,6 +57,9 @@ class ReportPage:
         return self.page.evaluate("Object.keys(window.iadsimExplorers)")
 
     def centre(self, explorer: str, row: int, column: int) -> tuple[float, float]:
+        """Viewport pixel of a cell's centre (the map scrolled into view first)."""
+        self.page.evaluate(f"document.querySelector('#{explorer} .ex-map')"
+                           ".scrollIntoView({block: 'center'})")
         point = self.page.evaluate(
             f"window.iadsimExplorers[{explorer!r}].cellCentre({row}, {column})")
         return point["x"], point["y"]
@@ -147,7 +150,9 @@ def assert_tooltip_matches(tooltip: dict, cell) -> None:
         value = float(value)
         assert number(tooltip[label]) == pytest.approx(value, rel=6e-4, nan_ok=True), label
     b = float(cell["b_long_per_s"])
-    omega = float(cell["omega1_rad_s"] if float(cell["b1_per_s"]) == b else cell["omega2_rad_s"])
+    # omega of the mode B belongs to (none when no B was fitted)
+    omega = float("nan") if np.isnan(b) else float(
+        cell["omega1_rad_s"] if float(cell["b1_per_s"]) == b else cell["omega2_rad_s"])
     assert number(tooltip["omega [rad/s]"]) == pytest.approx(omega, rel=6e-4, nan_ok=True)
     assert number(tooltip["R^2"]) == pytest.approx(float(cell["r2"]), abs=1e-6, nan_ok=True)
     assert tooltip["accepted"] == ("yes" if bool(cell["fit_accepted"]) else "no")

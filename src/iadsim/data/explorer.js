@@ -14,11 +14,20 @@
   const payloads = {};
   window.iadsimExplorers = {};
 
-  function expand(fields) {
-    // text fields come as {categories, codes}; the fitted B of accepted fits is derived
+  function expand(p) {
+    // text fields come as {categories, codes}, the axes as {axis}; the fitted B of
+    // accepted fits is derived
+    const fields = p.fields, nx = p.x.values.length, n = nx * p.y.values.length;
     for (const name of Object.keys(fields)) {
       const f = fields[name];
       if (f && f.categories) fields[name] = f.codes.map(function (c) { return f.categories[c]; });
+      if (f && f.axis) {
+        const values = [];
+        for (let cell = 0; cell < n; cell++) {
+          values.push(f.axis === "x" ? p.x.values[cell % nx] : p.y.values[Math.floor(cell / nx)]);
+        }
+        fields[name] = values;
+      }
     }
     if (fields.b_long_per_s) {
       fields.b_fit_accepted = fields.b_long_per_s.map(function (b, i) {
@@ -32,7 +41,7 @@
     if (!(key in payloads)) {
       const node = document.getElementById("iadsim-payload-" + key);
       const data = JSON.parse(node.textContent);
-      data.fields = expand(data.fields);
+      data.fields = expand(data);
       payloads[key] = { data: data, histories: null };
     }
     return payloads[key];
@@ -66,8 +75,10 @@
     const start = decoded.offsets[cell], count = packed.count[cell], n = decoded.total;
     const t = [], alpha = [], delta = [];
     const sa = packed.scale_alpha[cell] || 0, sd = packed.scale_delta[cell] || 0;
+    let ticks = 0;
     for (let k = start; k < start + count; k++) {
-      t.push(decoded.view.getUint16(2 * k, true) / 65535 * packed.t_max);
+      ticks += decoded.view.getUint16(2 * k, true);
+      t.push(ticks / 65535 * packed.t_max);
       alpha.push(decoded.view.getInt16(2 * (n + k), true) * sa);
       delta.push(decoded.view.getInt16(2 * (2 * n + k), true) * sd);
     }

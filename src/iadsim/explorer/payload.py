@@ -1,12 +1,14 @@
 """A sweep dataset as the data of an interactive map: per-cell values for the tooltip, the
 colour fields, and the decimated histories packed small.
 
-Numbers keep :data:`DEFAULT_DIGITS` significant digits, text fields are category codes,
-and the fitted B of accepted fits only (``b_fit_accepted``) is derived on the page.
+Numbers keep :data:`DEFAULT_DIGITS` significant digits, text fields are category codes;
+the map's own axes (``{"axis": "x"}``) and the fitted B of accepted fits only
+(``b_fit_accepted``) are filled in on the page.
 
 Histories (:mod:`iadsim.sweep.history`) are packed per map as three little-endian blocks,
-compressed together with zlib and base64-encoded: time as uint16 (fraction of the map's
-longest run), alpha and Delta theta as int16 scaled per cell by its largest magnitude.
+compressed together with zlib and base64-encoded: time as uint16 steps between samples
+(in 1/65535 of the map's longest run; summed on the page), alpha and Delta theta as int16
+scaled per cell by its largest magnitude.
 The resolution is 1/65535 of the longest run and 1/32767 of each cell's largest angle.
 """
 
@@ -169,8 +171,9 @@ def pack_histories(cut, y, x) -> dict | None:
         safe = np.where(scale > 0, scale, 1.0)[:, None]
         return np.round(values / safe * 32767).astype("<i2")[valid]
 
-    blocks = [np.round(np.where(valid, time, 0.0) / t_max * 65535).astype("<u2")[valid]
-              .tobytes(),
+    ticks = np.round(np.where(valid, time, 0.0) / t_max * 65535).astype(np.int64)
+    steps = np.diff(ticks, axis=1, prepend=0)  # time as steps: small, repeating numbers
+    blocks = [steps.astype("<u2")[valid].tobytes(),
               quantise(np.where(valid, alpha, 0.0), scale_alpha).tobytes(),
               quantise(np.where(valid, delta, 0.0), scale_delta).tobytes()]
     return {"count": [int(c) for c in counts], "t_max": t_max,
@@ -183,7 +186,8 @@ def map_payload(dataset, title: str, selection: dict | None = None) -> dict:
     """Everything the page needs to draw one map of ``dataset`` (a cut by ``selection``)."""
     y, x, _ = map_dimensions(dataset)
     cut = dataset.isel(selection or {})
-    fields = {name: _field(name, _cells(cut, name, y, x)) for _, name, _ in TOOLTIP}
+    fields = {name: {"axis": "x" if name == x else "y"} if name in (x, y)
+              else _field(name, _cells(cut, name, y, x)) for _, name, _ in TOOLTIP}
     available = {name: fields.get(name) is not None or _cells(cut, name, y, x) is not None
                  for _, name in COLOURS.values()}
     colours = [key for key, (_, name) in COLOURS.items() if available[name]]

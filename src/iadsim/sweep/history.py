@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 #: Spans of the output grid per case.
-BUCKETS = 12
+BUCKETS = 6
 #: Points kept per span: its first sample, min and max of alpha, min and max of Delta theta.
 PER_BUCKET = 5
 #: Points per case (the last sample of the run is one more).
