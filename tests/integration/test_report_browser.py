@@ -69,3 +69,12 @@ def test_colour_switch_zero_line_and_zoom(report, report_page):
     after = report_page.x_range(explorer)
     assert after[1] - after[0] < 0.8 * (before[1] - before[0])  # zoomed in
     report_page.assert_clean()
+
+
+@pytest.mark.parametrize("name, message", [("missing.nc", "dataset: must be an existing file"),
+                                           ("map.csv", "dataset: must end in .nc")])
+def test_report_bad_input_is_one_line_and_exit_2(tmp_path, capsys, name, message):
+    (tmp_path / "map.csv").write_text("not a sweep\n")
+    assert main(["report", str(tmp_path / name), "-o", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err
+    assert message in error and error.count("\n") == 1
