@@ -59,9 +59,10 @@ def test_history_variables_are_per_case_with_units(swept):
         assert variable.dims == ("kappa_hat", "eta_hat", history.DIMENSION)
         assert variable.attrs["units"] == units and variable.attrs["long_name"]
         assert variable.sizes[history.DIMENSION] == history.SAMPLES
-    # 2 s at 200/s = 401 samples: decimated to at most SAMPLES, the rest NaN
+    # 2 s at 200/s = 401 samples: decimated to at most SAMPLES, the rest NaN; an
+    # oscillating alpha keeps two distinct extremes in each span
     count = np.isfinite(swept["history_time_s"]).sum("sample")
-    assert np.all((count > 20) & (count <= history.SAMPLES))
+    assert np.all((count >= 2 * history.BUCKETS) & (count <= history.SAMPLES))
     np.testing.assert_allclose(swept["history_time_s"].max("sample"), swept["final_time_s"],
                                rtol=1e-6)
     # the extremes are kept: max |alpha| of the history is the run's
