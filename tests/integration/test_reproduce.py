@@ -1,21 +1,33 @@
-"""``iadsim reproduce --quick`` end to end: the report references only real PNG files and
-every claim row carries evidence and a verdict."""
+"""``iadsim reproduce --quick`` end to end: the report references only real PNG files,
+every claim row carries evidence, a verdict and its reason, the exit status follows the
+verdicts, and every map of report.html is interactive in a real browser."""
 
 import json
 import re
 
+import numpy as np
 import pytest
 
 from iadsim.cli import main
+from iadsim.reproduce.claims import VERDICTS
+from iadsim.sweep import dataset as sweep_dataset
+
+#: How judge() words the reason of each verdict.
+REASON_START = {"reproduced": "holds: ", "not reproduced": "fails: ",
+                "undetermined": ("too few valid: ", "failed cells")}
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def reproduced(tmp_path_factory):
+def quick_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("reproduce")
-    assert main(["reproduce", "--quick", "--no-progress", "-o", str(root)]) == 0
-    return root
+    return root, main(["reproduce", "--quick", "--no-progress", "-o", str(root)])
+
+
+@pytest.fixture(scope="module")
+def reproduced(quick_run):
+    return quick_run[0]
 
 
 def test_every_referenced_figure_is_a_valid_png(reproduced):
@@ -38,22 +50,56 @@ def test_html_is_self_contained(reproduced):
     assert "src='fig" not in page and 'src="fig' not in page  # nothing loaded from disk
 
 
-def test_every_claim_has_evidence_and_a_verdict(reproduced):
+def test_every_claim_has_evidence_a_verdict_and_a_reason(quick_run, capsys):
+    reproduced, exit_code = quick_run
     claims = json.loads((reproduced / "data" / "claims.json").read_text())
     assert len(claims) >= 10
-    for claim in claims:
-        assert claim["statement"] and claim["source"]
-        assert re.search(r"\d", claim["evidence"]), claim  # evidence is measured numbers
-        assert isinstance(claim["reproduced"], bool)
     markdown = (reproduced / "report.md").read_text()
-    rows = [line for line in markdown.splitlines() if line.endswith("reproduced |")]
-    assert len(rows) == len(claims)
+    for claim in claims:
+        assert claim["statement"] and claim["source"] and claim["evidence"]
+        assert claim["verdict"] in VERDICTS
+        assert claim["reason"].startswith(REASON_START[claim["verdict"]]), claim
+        row = next(line for line in markdown.splitlines()
+                   if line.startswith(f"| {claim['statement']} |"))
+        assert f"| {claim['verdict']} |" in row
+    # the exit code says whether every claim reproduced
+    failing = [c["name"] for c in claims if c["verdict"] != "reproduced"]
+    assert exit_code == (1 if failing else 0)
 
 
-def test_rerun_reuses_finished_sweeps(reproduced, capsys):
+def test_rerun_reuses_finished_sweeps(quick_run, capsys):
+    reproduced, exit_code = quick_run
     stores = sorted(p.name for p in (reproduced / "data").glob("*.nc"))
     assert len(stores) == 5
     before = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
-    assert main(["reproduce", "--quick", "--no-progress", "-o", str(reproduced)]) == 0
+    assert main(["reproduce", "--quick", "--no-progress", "-o", str(reproduced)]) == exit_code
     after = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
     assert before and before == after  # no chunk recomputed
+
+
+#: The report's interactive maps: explorer id -> sweep.
+EXPLORERS = {
+    "explore-fig06": "fig06_constant_velocity",
+    "explore-fig07a": "fig07a_free_flight_neutral",
+    "explore-fig07b": "fig07b_free_flight_stable",
+    "explore-fig07c": "fig07c_free_flight_unstable",
+    "explore-gravity-on": "fig07a_free_flight_neutral",
+    "explore-gravity-off": "gravity_off_free_flight_neutral",
+}
+#: Report size limit [bytes] (the issue's ~15 MB for the default report).
+MAX_REPORT_BYTES = 15e6
+
+
+def test_every_map_is_interactive_in_a_browser(reproduced, report_page, check_tooltip,
+                                               check_history):
+    page = reproduced / "report.html"
+    assert page.stat().st_size < MAX_REPORT_BYTES
+    assert set(report_page.open(page)) == set(EXPLORERS)
+    for explorer, (row, column) in (("explore-fig06", (2, 4)), ("explore-fig07a", (1, 3)),
+                                    ("explore-gravity-off", (4, 0))):
+        dataset = sweep_dataset.read(reproduced / "data" / f"{EXPLORERS[explorer]}.nc")
+        cell = dataset.isel(eta_hat=row, kappa_hat=column)
+        check_tooltip(report_page.hover(explorer, row, column), cell)
+        check_history(report_page.click(explorer, row, column), cell,
+                      float(np.nanmax(dataset["history_time_s"])))
+    report_page.assert_clean()

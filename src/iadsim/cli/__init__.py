@@ -18,6 +18,7 @@ COMMAND_MODULES = (
     "iadsim.cli.rerun_cmd",
     "iadsim.cli.reproduce_cmd",
     "iadsim.cli.design_cmd",
+    "iadsim.cli.report_cmd",
 )
 
 

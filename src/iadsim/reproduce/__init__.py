@@ -11,6 +11,7 @@ from pathlib import Path
 
 from iadsim import __version__
 from iadsim.design.report import fig6_section
+from iadsim.explorer import page as explorer_page
 from iadsim.reproduce import cases, claims, maps, report
 
 
@@ -23,7 +24,7 @@ class Reproduction:
 
 
 def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
-              show_progress: bool = True) -> Reproduction:
+              show_progress: bool = True, solver=None) -> Reproduction:
     """Regenerate the paper's results into ``root``.
 
     Parameters
@@ -35,6 +36,9 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
         :data:`iadsim.reproduce.maps.FULL` (32 x 32 per map).
     show_progress
         Progress bars on standard error.
+    solver
+        :class:`iadsim.backends.BackendOptions` of the map sweeps (default: the backend's
+        defaults); a different setting is a different spec, stored beside the default's.
     """
     started = time.perf_counter()
     root = Path(root)
@@ -43,27 +47,33 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     table2 = cases.table2_section()
     validation, validation_table = cases.validation_section(root)
     runs = cases.named_runs(root)
-    results = maps.compute(root, grid, show_progress, workers=1 if quick else None)
+    results = maps.compute(root, grid, show_progress, workers=1 if quick else None,
+                           solver=solver)
     map_data = maps.as_maps(results)
     map_sections = maps.sections(root, results, map_data)
     verdicts = claims.evaluate(map_data, runs, validation_table)
     claim_section = report.Section(
         "Claims of the paper",
         ["Each qualitative statement of the abstract, results and conclusions, the evidence "
-         "measured here, and whether it reproduces (rules in iadsim/reproduce/claims.py)."],
-        [(["claim", "where", "evidence", "verdict"], [c.row() for c in verdicts])])
+         "measured here, and its verdict: reproduced, not reproduced, or undetermined (too "
+         "few valid cells, or failed cells that decide it). Rules and thresholds in "
+         "iadsim/reproduce/claims.py.", claims.summary(verdicts)],
+        [(["claim", "where", "evidence", "verdict", "why"], [c.row() for c in verdicts])])
     wall = time.perf_counter() - started
     about = report.Section(
         "About this run",
         [f"iadsim {__version__}; {'quick' if quick else 'full'} grid "
          f"({grid.n_kappa} x {grid.n_eta} per map); wall time {wall:.0f} s. Data files are "
-         "under data/: the sweeps as NetCDF (with their resumable chunk stores), the named "
-         "runs as CSV."])
+         "under data/: the sweeps as NetCDF (with their resumable chunk stores, and a "
+         "decimated alpha(t) and Delta theta(t) per cell), the named runs as CSV. In "
+         "report.html every map is interactive: hover a cell for its values, click it for "
+         "its time history, switch the colour between fitted B, linearised B and regime, "
+         "zoom and pan; the static PNG figures follow each map, folded."])
     sections = [about, claim_section, table2, validation, *map_sections[:2],
                 cases.time_history_section(root, runs), cases.moment_section(root, runs),
                 map_sections[2], fig6_section(root, map_data)]
     markdown, page = report.write(root, "iadsim: reproduction of the aeroshell-IAD paper",
-                                  sections)
+                                  sections, explorer_page.scripts(maps.payloads(results)))
     (root / "data" / "claims.json").write_text(json.dumps(
         [c.__dict__ for c in verdicts], indent=2))
     return Reproduction(markdown, page, verdicts, wall)

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from iadsim.analysis.fit import PAPER_R2_THRESHOLD
+from iadsim.explorer.page import explorer
 from iadsim.reproduce import figures
 from iadsim.reproduce.claims import Maps
 from iadsim.reproduce.report import Section
@@ -39,22 +41,27 @@ SWEEPS = {
 ROWS, COLUMNS = "interface.eta_hat", "interface.kappa_hat"
 
 
-def sweep_spec(name: str, grid: Grid):
+def sweep_spec(name: str, grid: Grid, solver=None):
+    """The spec of sweep ``name``; ``solver``: :class:`iadsim.backends.BackendOptions`
+    (default: the backend's defaults)."""
     from iadsim.sweep import Axis, SweepSpec
 
     case, fixed = SWEEPS[name]
     axes = (Axis.log(ROWS, *ETA_HAT_RANGE, grid.n_eta),
             Axis.log(COLUMNS, *KAPPA_HAT_RANGE, grid.n_kappa))
-    return SweepSpec.of_preset(case, fixed, axes=axes)
+    if solver is None:
+        return SweepSpec.of_preset(case, fixed, axes=axes)
+    return SweepSpec.of_preset(case, fixed, axes=axes, solver=solver)
 
 
 def compute(root: Path, grid: Grid, show_progress: bool = True,
-            workers: int | None = None) -> dict:
+            workers: int | None = None, solver=None) -> dict:
     """Run (or resume) every sweep; returns name -> (dataset, summary).
 
     All sweeps run in one pool of worker processes (``workers``; default one per core;
     1: this process), so each worker traces and compiles each program once for the whole
-    reproduction, not once per map."""
+    reproduction, not once per map.  ``solver`` overrides the sweeps'
+    :class:`iadsim.backends.BackendOptions`."""
     from iadsim.sweep import run_sweep
     from iadsim.sweep.distributed import make_runner
 
@@ -62,7 +69,7 @@ def compute(root: Path, grid: Grid, show_progress: bool = True,
     runner = make_runner(workers)
     try:
         for name in SWEEPS:
-            spec = sweep_spec(name, grid)
+            spec = sweep_spec(name, grid, solver)
             with tqdm(total=spec.size, desc=name, unit="case", disable=not show_progress,
                       leave=True) as bar:
                 def progress(done, total, bar=bar):
@@ -103,7 +110,25 @@ def as_maps(results: dict) -> Maps:
         cv_max_abs_alpha_deg=_array(cv, "max_abs_alpha_deg"),
         ff_regime=regimes,
         ff_regime_no_gravity=_regimes(results["gravity_off_free_flight_neutral"][0]),
+        cv_status=_array(cv, "status").astype(str),
     )
+
+
+#: name -> title of each sweep's interactive map.
+TITLES = {
+    "fig06_constant_velocity": "Fig 6: constant velocity, C_mQ = 0",
+    "fig07a_free_flight_neutral": "Fig 7a: free flight, C_mQ = 0",
+    "fig07b_free_flight_stable": "Fig 7b: free flight, C_mQ < 0 (stable)",
+    "fig07c_free_flight_unstable": "Fig 7c: free flight, C_mQ > 0 (unstable)",
+    "gravity_off_free_flight_neutral": "free flight without gravity, C_mQ = 0",
+}
+
+
+def payloads(results: dict) -> dict:
+    """name -> the interactive map data (:func:`iadsim.explorer.map_payload`) of each sweep."""
+    from iadsim.explorer import map_payload
+
+    return {name: map_payload(results[name][0], TITLES[name]) for name in SWEEPS}
 
 
 def _counts(regimes) -> str:
@@ -124,11 +149,13 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
         "Fig 6: constant-velocity decay constant B (C_mQ = 0)",
         [f"{len(k)} x {len(e)} cells, kappa_hat {k[0]:g}-{k[-1]:g}, eta_hat {e[0]:g}-"
          f"{e[-1]:g} (log). {accepted} of {maps.cv_fit_b.size} eq-28 fits accepted "
-         f"(R^2 > 0.99); the rest are masked (x). Largest |B_fit - Re(lambda)| over accepted "
-         f"cells: {gap:.2g} 1/s. Sweep wall time {cv_summary.wall_time_s:.1f} s, "
+         f"(R^2 > {PAPER_R2_THRESHOLD:g}); the rest are masked (x). Largest "
+         f"|B_fit - Re(lambda)| over accepted cells: {gap:.2g} 1/s. Sweep wall time "
+         f"{cv_summary.wall_time_s:.1f} s, "
          f"{cv_summary.failures} solver failures."],
         [], [("fig06.png", "Left: fitted B of the lower-frequency mode (eq 28) with the "
-              "B = 0 line. Right: real part of the matching linearised eigenvalue.")])
+              "B = 0 line. Right: real part of the matching linearised eigenvalue.")],
+        [explorer("explore-fig06", "fig06_constant_velocity", "b_fit")])
     regime_sets = {
         "a: $C_{m_Q}$ = 0": maps.ff_regime["neutral"],
         "b: $C_{m_Q}$ < 0 (stable)": maps.ff_regime["stable"],
@@ -143,7 +170,10 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
         ["Regimes from the amplitude measure of docs/analysis.md; 'failed' cells (solver "
          "failure) are shown grey and listed."], [(["map", "cells per regime"], rows)],
         [("fig07.png", "Free-flight regimes over kappa_hat x eta_hat for neutral, stable and "
-          "unstable pitch damping.")])
+          "unstable pitch damping.")],
+        [explorer(f"explore-fig07{letter}", name, "regime") for letter, name in (
+            ("a", "fig07a_free_flight_neutral"), ("b", "fig07b_free_flight_stable"),
+            ("c", "fig07c_free_flight_unstable"))])
     figures.regime_maps(k, e, {"gravity on": maps.ff_regime["neutral"],
                                "gravity off": maps.ff_regime_no_gravity},
                         root / "gravity.png")
@@ -152,5 +182,8 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
         "Gravity: free-flight regimes with and without gravity (C_mQ = 0)",
         [f"{changed} of {maps.ff_regime_no_gravity.size} cells change regime when gravity is "
          "switched off."], [],
-        [("gravity.png", "Free-flight regime maps with gravity (left) and without (right).")])
+        [("gravity.png", "Free-flight regime maps with gravity (left) and without (right).")],
+        [explorer("explore-gravity-on", "fig07a_free_flight_neutral", "regime",
+                  "free flight with gravity, C_mQ = 0 (the data of Fig 7a)"),
+         explorer("explore-gravity-off", "gravity_off_free_flight_neutral", "regime")])
     return [fig6, fig7, gravity]
