@@ -9,7 +9,8 @@
    manifest before anything is computed: a resumed run reuses it verbatim.
 2. **Compute** (:func:`compute_chunk`, the function the workers run).  A chunk is one
    compiled batched solve of exactly ``chunk_size`` cases (the last chunk of a solver is
-   padded by repeating its last case), then per case the eq-28 fit, the regime and the
+   padded by repeating its last case), then the eq-28 fits of the chunk's cases (one call
+   of :func:`iadsim.analysis.fast_fit.fit_many`) and per case the regime and the
    linearised mode matching the fitted frequency.  A case's numbers depend only on the spec
    and its chunk, never on the runner or on which chunks ran before: an interrupted and
    resumed sweep is identical to an uninterrupted one.
@@ -148,13 +149,24 @@ def _final_mach(group, state) -> float:
     return float(flow_at_c(np.asarray(state), group.environment.atmosphere).mach)
 
 
-def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row) -> None:
-    """Fit, regime and matching linear mode of one successful case, into ``out[row]``."""
-    from iadsim.analysis.fit import fit_decay
+def _chunk_fits(result, count: int) -> dict:
+    """The eq-28 fit of every successful case of a chunk, by row: one call of
+    :func:`iadsim.analysis.fast_fit.fit_many` (the reference's answers at a fraction of its
+    cost; its bits do not depend on the process's BLAS threads, so a chunk recomputed on
+    resume is identical)."""
+    from iadsim.analysis.fast_fit import fit_many
+
+    rows = [row for row in range(count) if STATUSES[int(result.status[row])] == "success"]
+    return dict(zip(rows, fit_many(result.series(row) for row in rows), strict=True))
+
+
+def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row,
+                  fit) -> None:
+    """Fit (given), regime and matching linear mode of one successful case, into
+    ``out[row]``."""
     from iadsim.analysis.modes import linear_modes, matching_mode
     from iadsim.analysis.regime import classify_regime
 
-    fit = fit_decay(time_s, alpha_deg)
     for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s", "r2"):
         out[name][row] = getattr(fit, name)
     out["fit_accepted"][row] = bool(fit.accepted)
@@ -213,6 +225,7 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
     out = sweep_dataset.empty_results(cases.size)
     out["case_index"] = cases
     out["spectral_radius_per_s"][:] = np.asarray(radius, dtype=float)
+    fits = _chunk_fits(result, cases.size) if spec.fit else {}
     for row in range(cases.size):
         group_index, position = where[row]
         group = found[group_index]
@@ -233,7 +246,8 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
         out["final_alpha_deg"][row] = math.degrees(math.atan2(state[1], state[0]))
         if spec.fit:
             time_s, alpha_deg = result.series(row)
-            _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row)
+            _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row,
+                          fits[row])
     return out
 
 
