@@ -312,6 +312,24 @@ def coarse_stride(samples: int) -> int:
 PRUNE_FACTOR = 1.5
 
 
+def _at_singular_limit(modes, kinds, resolution: float) -> bool:
+    """Whether an oscillating mode ran towards omega = 0, where the projected problem
+    (not the reference's) has a finite limit: span{e^{Bt}, t e^{Bt}}, a double real pole,
+    reached by the reference only with diverging amplitudes.  The reference's path stays
+    away from it, so such a guess is refined as the reference does."""
+    return any(oscillating and abs(mode[1]) < resolution
+               for mode, oscillating in zip(modes, kinds, strict=True))
+
+
+def _reference_refinement(time, signal, guess, offset: bool):
+    """The reference's refinement of a guess (MINPACK on all parameters)."""
+    constant = 0.0 if offset else None
+    try:
+        return reference._least_squares(time, signal, guess, constant)
+    except (ValueError, np.linalg.LinAlgError):
+        return [(math.nan,) * 4], math.nan, np.full(1, math.nan)
+
+
 def _best_fit(time, signal, start, offset: bool, resolution: float):
     """:func:`iadsim.analysis.fit._best_fit` with the projected refinement.
 
@@ -351,14 +369,17 @@ def _best_fit(time, signal, start, offset: bool, resolution: float):
         candidates.sort(key=lambda item: (item[0], item[1]))
         best = None
         for cost, order, size, full, theta, scale, evaluated in candidates:
-            if best is not None and cost > PRUNE_FACTOR * best[3]:
-                break
+            if stride > 1 and best is not None and cost > PRUNE_FACTOR * best[3]:
+                break  # (a coarse optimum's cost; without the coarse pass, a start's)
             found = _levenberg_marquardt(full, theta, scale, POLISH_ITERATIONS,
                                          POLISH_TOLERANCE, evaluated)
             if found is None:
                 continue
             theta, residual, linear = found
             modes, constant = full.modes(theta, linear)
+            if _at_singular_limit(modes, full.kinds, resolution):
+                modes, constant, residual = _reference_refinement(time, signal,
+                                                                  guesses[order], offset)
             ss_res = float(residual @ residual)
             if not (math.isfinite(ss_res) and all(math.isfinite(v) for m in modes for v in m)):
                 continue
