@@ -24,7 +24,8 @@ class Reproduction:
 
 
 def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
-              show_progress: bool = True, solver=None) -> Reproduction:
+              show_progress: bool = True, solver=None,
+              workers: int | None = None) -> Reproduction:
     """Regenerate the paper's results into ``root``.
 
     Parameters
@@ -39,6 +40,9 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     solver
         :class:`iadsim.backends.BackendOptions` of the map sweeps (default: the backend's
         defaults); a different setting is a different spec, stored beside the default's.
+    workers
+        Worker processes of the one pool all maps run in (default: one per core; the quick
+        grid: this process, where compilation dominates).
     """
     started = time.perf_counter()
     root = Path(root)
@@ -47,8 +51,8 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     table2 = cases.table2_section()
     validation, validation_table = cases.validation_section(root)
     runs = cases.named_runs(root)
-    results = maps.compute(root, grid, show_progress, workers=1 if quick else None,
-                           solver=solver)
+    results = maps.compute(root, grid, show_progress,
+                           workers=1 if quick and workers is None else workers, solver=solver)
     map_data = maps.as_maps(results)
     map_sections = maps.sections(root, results, map_data)
     verdicts = claims.evaluate(map_data, runs, validation_table)
