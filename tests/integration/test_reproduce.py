@@ -98,7 +98,7 @@ def test_every_map_is_interactive_in_a_browser(reproduced, report_page, check_to
     for explorer, (row, column) in (("explore-fig06", (2, 4)), ("explore-fig07a", (1, 3)),
                                     ("explore-gravity-off", (4, 0))):
         dataset = sweep_dataset.read(reproduced / "data" / f"{EXPLORERS[explorer]}.nc")
-        cell = dataset.isel(eta_hat=row, kappa_hat=column)
+        cell = dataset.isel({"interface.eta_hat": row, "interface.kappa_hat": column})
         check_tooltip(report_page.hover(explorer, row, column), cell)
         check_history(report_page.click(explorer, row, column), cell,
                       float(np.nanmax(dataset["history_time_s"])))
