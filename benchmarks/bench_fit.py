@@ -163,17 +163,20 @@ def main(argv=None) -> None:
     parser.add_argument("--maps", nargs="*", default=list(SWEEPS))
     parser.add_argument("--no-integration", action="store_true",
                         help="skip timing the batched integration")
+    parser.add_argument("--only-cached", action="store_true",
+                        help="compare only maps whose reference fits are cached")
     parser.add_argument("--tolerance", type=float, default=1e-4, help="|dB| target [1/s]")
     args = parser.parse_args(argv)
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()}")
     for name in args.maps:
         if not fit_histories.cache_path(name, args.n).exists():
             fit_histories.compute(name, args.n)
-        reference_results(name, args.n)
+        if not args.only_cached:
+            reference_results(name, args.n)
 
     # ---- timing, this sitting
     r_s = machine_reference()
-    print(f"R = {r_s:.2f} s (python {REFERENCE_R})")
+    print(f"R = {r_s:.2f} s (python {REFERENCE_R})", flush=True)
     series = fit_histories.load(TIMED_MAP, args.n)
     ok = [i for i, s in enumerate(series) if s is not None]
     subset = ok[::args.stride]
@@ -196,13 +199,17 @@ def main(argv=None) -> None:
         rate, cases = integration_rate(TIMED_MAP, args.n)
         print(f"  integration: {rate:8.2f} cases/s  (batched backend, {cases} cases, "
               f"compile excluded)   new fit / integration = {len(ok) / fast_all_s / rate:.2f}")
-    print(f"  load average now {os.getloadavg()}")
+    print(f"  load average now {os.getloadavg()}", flush=True)
 
     # ---- same answers
     print(f"same answers (new fit against today's, |dB| target {args.tolerance:g} 1/s):")
     total_cells = total_changed = 0
     worst = 0.0
     for name in args.maps:
+        if args.only_cached and not (fit_histories.CACHE / f"{name}-{args.n}-reference.npz"
+                                     ).exists():
+            print(f"  {name}: today's fit not cached, skipped")
+            continue
         reference = reference_results(name, args.n)
         fast, seconds = fast_results(fit_histories.load(name, args.n))
         both = reference["accepted"] & fast["accepted"]

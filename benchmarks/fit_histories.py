@@ -83,7 +83,8 @@ def compute(name: str, n: int) -> Path:
 
 def load(name: str, n: int = 32) -> list[tuple[np.ndarray, np.ndarray] | None]:
     """Per case (time [s], alpha [deg]) as ``BatchResult.series`` gives it (None: failed)."""
-    data = np.load(cache_path(name, n))
+    with np.load(cache_path(name, n)) as stored:  # (an NpzFile reads on every access)
+        data = {key: stored[key] for key in stored.files}
     grid = data["time_s"]
     out = []
     for case in range(data["alpha_deg"].shape[0]):
