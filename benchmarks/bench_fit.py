@@ -82,7 +82,7 @@ def fast_results(series) -> tuple[dict[str, np.ndarray], float]:
     start = time.perf_counter()
     fits = [None] * len(series)
     rows = [i for i, s in enumerate(series) if s is not None]
-    for row, fit in zip(rows, fit_many(series[i] for i in rows), strict=True):
+    for row, fit in zip(rows, fit_many((series[i] for i in rows), projection=True), strict=True):
         fits[row] = fit
     return _tabulate(fits), time.perf_counter() - start
 
@@ -182,10 +182,10 @@ def main(argv=None) -> None:
     subset = ok[::args.stride]
     from iadsim.analysis.fast_fit import fit_many
 
-    fit_many([series[ok[0]]])  # imports, first-call costs
+    fit_many([series[ok[0]]], projection=True)  # imports, first-call costs
     ref_s = time_reference(series, subset)
     start = time.perf_counter()
-    fit_many(series[i] for i in subset)
+    fit_many((series[i] for i in subset), projection=True)
     fast_subset_s = time.perf_counter() - start
     _, fast_all_s = fast_results(series)
     samples = np.mean([series[i][0].size for i in ok])

@@ -102,15 +102,16 @@ def test_same_answer_as_the_reference(name):
             assert getattr(fast, field) == pytest.approx(want, abs=1e-6), field
 
 
-def test_bits_do_not_depend_on_the_blas_threads():
+@pytest.mark.parametrize("projection", [False, True])
+def test_bits_do_not_depend_on_the_blas_threads(projection):
     # A two-thread OpenBLAS sums the pencil's Gram matrix in another order than a
     # one-thread one; the sweep's fit must not see it (resumed chunks are bit-identical).
     series = [RECORDS[name] for name in ("separated, noisy", "free-flight chirp",
                                          "aperiodic hinge root")]
     with threadpool_limits(1, user_api="blas"):
-        one = fit_many(series)
+        one = fit_many(series, projection=projection)
     with threadpool_limits(2, user_api="blas"):
-        two = fit_many(series)
+        two = fit_many(series, projection=projection)
     assert one == two
 
 

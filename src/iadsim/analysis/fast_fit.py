@@ -426,13 +426,22 @@ def fit_decay_fast(time_s, alpha_deg, *, r2_threshold: float = reference.PAPER_R
         return _fit(time_s, alpha_deg, r2_threshold, offset)
 
 
-def fit_many(series: Iterable, *, r2_threshold: float = reference.PAPER_R2_THRESHOLD
-             ) -> list[FitResult]:
-    """:func:`fit_decay_fast` of each ``(time_s, alpha_deg)`` in ``series`` (one BLAS
-    thread-pool change for all: a sweep calls this once per chunk)."""
+def fit_many(series: Iterable, *, r2_threshold: float = reference.PAPER_R2_THRESHOLD,
+             projection: bool = False) -> list[FitResult]:
+    """The eq-28 fit of each ``(time_s, alpha_deg)`` in ``series``, BLAS held to one thread
+    for all (a sweep calls this once per chunk).
+
+    ``projection=False`` (what sweeps use): the reference :func:`fit_decay`, whose answers
+    the maps and claims were made with; ``True``: :func:`fit_decay_fast` (3x faster on the
+    free-flight neutral map, but not yet the reference's answers on free flight:
+    docs/analysis.md).  Either way the bits do not depend on the process.
+    """
     checks.in_range("r2_threshold", r2_threshold, 0.0, 1.0)
     with threadpool_limits(1):
-        return [_fit(time_s, alpha_deg, r2_threshold, False) for time_s, alpha_deg in series]
+        if projection:
+            return [_fit(time_s, alpha_deg, r2_threshold, False) for time_s, alpha_deg in series]
+        return [reference.fit_decay(time_s, alpha_deg, r2_threshold=r2_threshold)
+                for time_s, alpha_deg in series]
 
 
 __all__ = ["fit_decay_fast", "fit_many", "pencil_poles"]

@@ -151,9 +151,8 @@ def _final_mach(group, state) -> float:
 
 def _chunk_fits(result, count: int) -> dict:
     """The eq-28 fit of every successful case of a chunk, by row: one call of
-    :func:`iadsim.analysis.fast_fit.fit_many` (the reference's answers at a fraction of its
-    cost; its bits do not depend on the process's BLAS threads, so a chunk recomputed on
-    resume is identical)."""
+    :func:`iadsim.analysis.fast_fit.fit_many` (the reference fit, BLAS held to one thread:
+    its bits do not depend on the process, so a chunk recomputed on resume is identical)."""
     from iadsim.analysis.fast_fit import fit_many
 
     rows = [row for row in range(count) if STATUSES[int(result.status[row])] == "success"]
