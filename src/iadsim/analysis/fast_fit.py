@@ -22,8 +22,11 @@ mode order and ``b_long_per_s``, the acceptance rule.
 
 What differs: the optimiser (a Levenberg-Marquardt iteration on theta with the Kaufman
 Jacobian, a coarse pass on every ``COARSE_STRIDE``-th sample then a polish on all
-samples), and therefore the last bits.  The two agree to |dB| <= 1e-4 1/s on the five
-reproduce maps (docs/analysis.md, benchmarks/bench_fit.py; tests/unit/test_fast_fit.py).
+samples), and therefore the last bits.  The two agree to |dB| <= 2e-6 1/s on the Fig 6
+constant-velocity map, but not yet on free flight, where ill-determined records (aliased,
+near-critically damped, chirps) end in other optima at ~2 % of the cells
+(docs/analysis.md, benchmarks/bench_fit.py): sweeps use the reference, through
+:func:`fit_many`, until they do.
 
 Bits do not depend on the process: OpenBLAS splits matrix products differently with its
 thread count (the Gram matrix of the pencil changed in its last bits between a 2-thread
