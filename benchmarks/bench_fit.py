@@ -1,6 +1,6 @@
-"""The eq-28 fit of a sweep (variable projection, ``iadsim.analysis.fast_fit``) against the
-reference (``iadsim.analysis.fit.fit_decay``, MINPACK on all parameters), on the same
-stored alpha(t).
+"""The variable-projection eq-28 fit (``iadsim.analysis.fast_fit``, ``projection=True``)
+against the reference (``iadsim.analysis.fit.fit_decay``, MINPACK on all parameters), on
+the same stored alpha(t).
 
 1. The histories of the five reproduce maps (32 x 32) are computed once with the batched
    backend, chunk by chunk as a sweep plans them, and cached under out/fit_histories/
