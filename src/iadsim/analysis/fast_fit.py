@@ -22,8 +22,11 @@ mode order and ``b_long_per_s``, the acceptance rule.
 
 What differs: the optimiser (a Levenberg-Marquardt iteration on theta with the Kaufman
 Jacobian, a coarse pass on every ``COARSE_STRIDE``-th sample then a polish on all
-samples), and therefore the last bits.  The two agree to |dB| <= 1e-4 1/s on the five
-reproduce maps (docs/analysis.md, benchmarks/bench_fit.py; tests/unit/test_fast_fit.py).
+samples), and therefore the last bits.  The two agree to |dB| <= 2e-6 1/s on the Fig 6
+constant-velocity map, but not yet on free flight, where ill-determined records (aliased,
+near-critically damped, chirps) end in other optima at ~2 % of the cells
+(docs/analysis.md, benchmarks/bench_fit.py): sweeps use the reference, through
+:func:`fit_many`, until they do.
 
 Bits do not depend on the process: OpenBLAS splits matrix products differently with its
 thread count (the Gram matrix of the pencil changed in its last bits between a 2-thread
@@ -426,13 +429,22 @@ def fit_decay_fast(time_s, alpha_deg, *, r2_threshold: float = reference.PAPER_R
         return _fit(time_s, alpha_deg, r2_threshold, offset)
 
 
-def fit_many(series: Iterable, *, r2_threshold: float = reference.PAPER_R2_THRESHOLD
-             ) -> list[FitResult]:
-    """:func:`fit_decay_fast` of each ``(time_s, alpha_deg)`` in ``series`` (one BLAS
-    thread-pool change for all: a sweep calls this once per chunk)."""
+def fit_many(series: Iterable, *, r2_threshold: float = reference.PAPER_R2_THRESHOLD,
+             projection: bool = False) -> list[FitResult]:
+    """The eq-28 fit of each ``(time_s, alpha_deg)`` in ``series``, BLAS held to one thread
+    for all (a sweep calls this once per chunk).
+
+    ``projection=False`` (what sweeps use): the reference :func:`fit_decay`, whose answers
+    the maps and claims were made with; ``True``: :func:`fit_decay_fast` (3x faster on the
+    free-flight neutral map, but not yet the reference's answers on free flight:
+    docs/analysis.md).  Either way the bits do not depend on the process.
+    """
     checks.in_range("r2_threshold", r2_threshold, 0.0, 1.0)
     with threadpool_limits(1):
-        return [_fit(time_s, alpha_deg, r2_threshold, False) for time_s, alpha_deg in series]
+        if projection:
+            return [_fit(time_s, alpha_deg, r2_threshold, False) for time_s, alpha_deg in series]
+        return [reference.fit_decay(time_s, alpha_deg, r2_threshold=r2_threshold)
+                for time_s, alpha_deg in series]
 
 
 __all__ = ["fit_decay_fast", "fit_many", "pencil_poles"]
