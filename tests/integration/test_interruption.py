@@ -25,19 +25,22 @@ from iadsim.sweep import load, run_sweep
 from iadsim.sweep.store import default_directory
 
 SPEC_TOML = textwrap.dedent("""\
-    case = "constant-velocity"
-
-    [base]
+    [case]
+    preset = "constant-velocity"
+    duration_s = 1.0
+    [vehicle]
+    preset = "paper"
     cmq = "stable"
+    [interface]
     eta_hat = 0.5
-    "case.duration_s" = 1.0
 
-    [axes.kappa_hat]
-    values = [0.1, 1.0, 10.0, 100.0, 1.0e8, 2.0e8, 4.0e8]
-
-    [solver]
-    solver = "tsit5"
+    [sweep]
     chunk_size = 1
+    [[sweep.axis]]
+    path = "interface.kappa_hat"
+    values = [0.1, 1.0, 10.0, 100.0, 1.0e8, 2.0e8, 4.0e8]
+    [sweep.solver]
+    solver = "tsit5"
     """)
 CASES = 7
 #: Kill once this many chunks are stored: soft ones done, the stiff ones in flight.

@@ -3,8 +3,9 @@
 Tracing diffrax's loops costs most of a batch program's first call, and every new process
 (a sweep worker, a second ``iadsim sweep``) would pay it again.  A program is therefore
 exported once (``jax.export``: the traced StableHLO, serialised) into the cache folder,
-keyed by everything that shapes it -- the package, JAX and diffrax versions, the function's
-name and static settings, the pytree layout and the shapes and dtypes of its inputs -- and a
+keyed by everything that shapes it -- the package version and a hash of its source files,
+the JAX and diffrax versions, the function's name and static settings, the pytree layout
+and the shapes and dtypes of its inputs -- and a
 later process deserialises it instead of tracing.  JAX's persistent compilation cache (same
 folder) then turns the XLA compilation of the deserialised module into a cache hit.
 
@@ -22,6 +23,7 @@ module does not import JAX; :func:`enable` (called by the backend) configures it
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import tempfile
@@ -52,14 +54,27 @@ def enable() -> None:
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
+@functools.lru_cache(maxsize=1)
+def source_digest() -> str:
+    """Hash of the package's own source files: a program traced from other code (an edited
+    checkout with the same version number) never matches an entry."""
+    package = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        digest.update(path.relative_to(package).as_posix().encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
 def key(*parts) -> str:
-    """A file name from the reprs of ``parts`` and the versions that shape a program."""
+    """A file name from the reprs of ``parts``, the versions and the package source that
+    shape a program."""
     import diffrax
     import jax
 
     from iadsim import __version__
 
-    text = repr((__version__, jax.__version__, diffrax.__version__, *parts))
+    text = repr((__version__, source_digest(), jax.__version__, diffrax.__version__, *parts))
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 

@@ -27,4 +27,34 @@ def run(args) -> int:
     output = args.output or args.dataset.with_name(args.dataset.stem + "-report")
     path = write_dataset_report(args.dataset, output)
     print(f"report: {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    for figure in static_maps(args.dataset, output):
+        print(f"figure: {figure}")
     return 0
+
+
+def static_maps(dataset_path: Path, output: Path) -> list[Path]:
+    """PNG maps (decay constant and regime, as the reproduction's Figs 6-7) of a sweep over
+    exactly interface.kappa_hat x interface.eta_hat; nothing for other sweeps."""
+    import numpy as np
+
+    from iadsim.reproduce import figures
+    from iadsim.sweep import dataset as sweep_dataset
+
+    dataset = sweep_dataset.read(dataset_path)
+    rows, columns = "interface.eta_hat", "interface.kappa_hat"
+    if set(dataset["status"].dims) != {rows, columns}:
+        return []
+
+    def grid(name):
+        return np.asarray(dataset[name].transpose(rows, columns).values)
+
+    kappa, eta = dataset[columns].values, dataset[rows].values
+    regimes = grid("regime").astype(object)
+    regimes[grid("status") != "success"] = "failed"
+    out = [figures.regime_maps(kappa, eta, {dataset.attrs.get("title", ""): regimes},
+                               output / "regimes.png")]
+    if "b_long_per_s" in dataset:
+        out.append(figures.decay_maps(kappa, eta, grid("b_long_per_s"),
+                                      grid("fit_accepted").astype(bool),
+                                      grid("linear_decay_per_s"), output / "decay.png"))
+    return out
