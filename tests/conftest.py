@@ -6,6 +6,9 @@ import pytest
 
 matplotlib.use("Agg")
 os.environ.setdefault("JAX_ENABLE_X64", "1")
+# Hermetic runs: no program cache shared with other runs or with the other test worker
+# (tests/integration/test_program_cache.py gives its subprocesses a cache of their own).
+os.environ.setdefault("IADSIM_CACHE_DIR", "off")
 
 
 def pytest_addoption(parser):
