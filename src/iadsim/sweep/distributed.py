@@ -17,6 +17,7 @@ BLAS made the fits five times slower on a loaded machine).
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -210,8 +211,13 @@ def _connect(address: str):
     try:
         return Client(address, set_as_default=False)
     except (OSError, ValueError, TypeError) as error:  # TimeoutError is an OSError
-        raise InputError("scheduler", "be the address of a running dask scheduler "
-                         f"({type(error).__name__}: {error})", address) from None
+        failure = InputError("scheduler", "be the address of a running dask scheduler "
+                             f"({type(error).__name__}: {error})", address)
+    # Finalise the half-built client now: left to a later garbage collection, its __del__
+    # can run inside the next Client's start-up and deadlock on dask's loop runner
+    # (seen in the suite: a connect after a failed connect hung).
+    gc.collect()
+    raise failure from None
 
 
 def make_runner(workers: int | None = None, scheduler: str | None = None,
