@@ -1,4 +1,6 @@
 import os
+import shutil
+import tempfile
 
 import matplotlib
 import numpy as np
@@ -6,9 +8,22 @@ import pytest
 
 matplotlib.use("Agg")
 os.environ.setdefault("JAX_ENABLE_X64", "1")
-# Hermetic runs: no program cache shared with other runs or with the other test worker
-# (tests/integration/test_program_cache.py gives its subprocesses a cache of their own).
-os.environ.setdefault("IADSIM_CACHE_DIR", "off")
+
+#: The suite's own program cache: made by the first pytest process (the xdist controller),
+#: inherited by its workers and by every ``iadsim`` subprocess a test starts, removed at
+#: the end.  Compiled batch programs are shared across the suite's processes (the same
+#: programs recur in dozens of tests), but never with the user's ~/.cache/iadsim or another
+#: run (tests/integration/test_program_cache.py gives its subprocesses a cache of their own).
+SUITE_CACHE = "IADSIM_SUITE_CACHE_DIR"
+_OWNS_CACHE = SUITE_CACHE not in os.environ
+if _OWNS_CACHE:
+    os.environ[SUITE_CACHE] = tempfile.mkdtemp(prefix="iadsim-suite-cache-")
+os.environ["IADSIM_CACHE_DIR"] = os.environ[SUITE_CACHE]
+
+
+def pytest_unconfigure(config):
+    if _OWNS_CACHE and not hasattr(config, "workerinput"):
+        shutil.rmtree(os.environ[SUITE_CACHE], ignore_errors=True)
 
 
 def pytest_addoption(parser):

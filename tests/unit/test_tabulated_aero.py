@@ -12,6 +12,7 @@ from iadsim.aero.geometry import SphereCone
 from iadsim.aero.newtonian import coefficient_table, newtonian_coefficients, pitot_cp_max
 from iadsim.aero.paper_geometry import paper_newtonian_aero
 from iadsim.aero.tabulated import TabulatedAero, read_aero_table_csv, write_aero_table_csv
+from iadsim.backends.jax_backend import register_pytrees
 from iadsim.errors import InputError
 
 GEOMETRY = SphereCone(70.0, 1.125, 2.25, 0.16875, 0.615, 15.9, 4.5)
@@ -210,10 +211,7 @@ def test_paper_flight_models_cover_the_flight_and_are_fast_to_build():
 
 
 def test_pytree_hooks_let_jax_trace_and_batch_the_tables(model):
-    try:
-        jax.tree_util.register_pytree_node_class(TabulatedAero)
-    except ValueError:  # already registered (by a backend or an earlier test)
-        pass
+    register_pytrees(model)  # as the backend registers it (idempotent)
     alpha, mach = math.radians(14.0), 3.3
 
     @jax.jit

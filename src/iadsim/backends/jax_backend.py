@@ -686,15 +686,34 @@ def _on_grid(saved, used, times, initial) -> np.ndarray:
     return np.where(np.isfinite(values), values, np.nan)
 
 
+def program_size(count: int) -> int:
+    """The batch size a program is compiled for: ``count`` rounded up to a power of two.
+
+    A batch is padded with copies of its last case (which stop with it, so they add no
+    segment and no event), so a sweep's partial chunks, small sweeps and single JAX runs
+    reuse a few programs instead of compiling one per batch size.
+    """
+    return 1 << max(int(count) - 1, 0).bit_length()
+
+
+def _padded(batch: Batch) -> Batch:
+    size = program_size(batch.size)
+    if size == batch.size:
+        return batch
+    return batch.take(np.minimum(np.arange(size), batch.size - 1))
+
+
 def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> BatchResult:
     """Integrate every case of ``batch`` with one compiled call of ``solver_name``.
 
-    The first call for a (structure, solver, options, batch size) compiles; later calls
-    reuse the program.  A case that fails (non-finite state, step limit, step size
-    collapse) is reported with status 'failed' and diffrax's message; the others are
+    The first call for a (structure, solver, options, :func:`program_size`) compiles;
+    later calls reuse the program.  A case that fails (non-finite state, step limit, step
+    size collapse) is reported with status 'failed' and diffrax's message; the others are
     unaffected.
     """
     checks.one_of("solver_name", solver_name, EXPLICIT + IMPLICIT)
+    count = batch.size
+    batch = _padded(batch)
     leaves, treedef = jax.tree_util.tree_flatten(batch.eom)
     arrays = [jnp.asarray(a) for a in (*leaves, batch.y0, batch.stop_mach,
                                        batch.alpha_limit_rad)]
@@ -703,6 +722,10 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     out = run(*arrays)
     alpha, delta_theta, used, t_final, y_final, termination, result, steps, rejected = (
         np.asarray(x) for x in out)
+    alpha, delta_theta = alpha[:, :count], delta_theta[:, :count]
+    t_final, y_final, termination, result, steps, rejected = (
+        x[:count] for x in (t_final, y_final, termination, result, steps, rejected))
+    batch = batch.take(np.arange(count))
     alpha = _on_grid(alpha, used, times, np.degrees(np.arctan2(batch.y0[:, 1],
                                                                batch.y0[:, 0])))
     delta_theta = _on_grid(delta_theta, used, times,
@@ -740,13 +763,20 @@ def _eigenvalues(matrices):
 
 
 def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:
-    """d(dy/dt)/dy (n, 8, 8) by forward-mode AD of the vector field, at states ``y`` (n, 8)."""
-    return np.asarray(_jacobians(eom, jnp.asarray(y, dtype=float)))
+    """d(dy/dt)/dy (n, 8, 8) by forward-mode AD of the vector field, at states ``y`` (n, 8)
+    (computed for :func:`program_size` rows, padded with the last one)."""
+    y = np.asarray(y, dtype=float)
+    count = y.shape[0]
+    rows = np.minimum(np.arange(program_size(count)), count - 1)
+    eom = jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[rows], eom)
+    return np.asarray(_jacobians(eom, jnp.asarray(y[rows])))[:count]
 
 
 def spectral_radius(batch: Batch) -> np.ndarray:
     """Largest |eigenvalue| of the Jacobian at each case's initial state [1/s]."""
-    values = np.asarray(_eigenvalues(jnp.asarray(jacobians(batch.eom, batch.y0))))
+    matrices = jacobians(batch.eom, batch.y0)
+    rows = np.minimum(np.arange(program_size(batch.size)), batch.size - 1)
+    values = np.asarray(_eigenvalues(jnp.asarray(matrices[rows])))[:batch.size]
     return np.max(np.abs(values), axis=1)
 
 
