@@ -8,6 +8,9 @@ import pytest
 
 matplotlib.use("Agg")
 os.environ.setdefault("JAX_ENABLE_X64", "1")
+# As iadsim.backends.jax_backend sets it, but before any test module imports equinox (via
+# diffrax or optimistix) ahead of the backend: batch programs can then be exported.
+os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 #: The suite's own program cache: made by the first pytest process (the xdist controller),
 #: inherited by its workers and by every ``iadsim`` subprocess a test starts, removed at

@@ -1,13 +1,13 @@
 """iadsim: planar flight dynamics of an aeroshell with a flexibly attached IAD."""
 
+__version__ = "0.1.0"  # first: modules that key stored results by it import it
+
 from iadsim.case import Case, InitialState
 from iadsim.environment import Environment
 from iadsim.errors import IadsimError, InputError
 from iadsim.simulate import SolverOptions, simulate
 from iadsim.trajectory import Trajectory
 from iadsim.vehicle import Body, Interface, Vehicle
-
-__version__ = "0.1.0"
 
 __all__ = [
     "Body", "Case", "Environment", "IadsimError", "InitialState", "InputError", "Interface",

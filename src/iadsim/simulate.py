@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from iadsim import atmosphere, checks
+from iadsim import atmosphere, checks, stored_runs
 from iadsim.case import Case, initial_state_vector
 from iadsim.constants import DEG
 from iadsim.dynamics import EquationsOfMotion, flow_at_c
@@ -108,10 +108,24 @@ def simulate(vehicle: Vehicle, environment: Environment, case: Case,
     -------
     Trajectory
         Time series sampled at ``solver.samples_per_s`` plus the exact stopping point, the
-        derived quantities, status, termination reason and solver statistics.
+        derived quantities, status, termination reason and solver statistics.  Inside
+        :func:`iadsim.stored_runs.stored_runs` a run already made with the same inputs is
+        read back instead.
     """
     solver = solver or SolverOptions()
     atmosphere.check_altitude(environment.atmosphere, case.initial.altitude_m)
+    folder = stored_runs.active_folder()
+    path = stored_runs.entry(folder, vehicle, environment, case, solver) if folder else None
+    trajectory = stored_runs.load(path) if path else None
+    if trajectory is None:
+        trajectory = _integrate(vehicle, environment, case, solver)
+        if path:
+            stored_runs.save(path, trajectory)
+    return trajectory
+
+
+def _integrate(vehicle: Vehicle, environment: Environment, case: Case,
+               solver: SolverOptions) -> Trajectory:
     eom = equations_for(vehicle, environment, case)
     speed_of_sound = float(environment.atmosphere.speed_of_sound(case.initial.altitude_m))
     y0 = initial_state_vector(case.initial, speed_of_sound)

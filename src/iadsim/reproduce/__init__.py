@@ -13,6 +13,7 @@ from iadsim import __version__
 from iadsim.design.report import fig6_section
 from iadsim.explorer import page as explorer_page
 from iadsim.reproduce import cases, claims, maps, report
+from iadsim.stored_runs import stored_runs
 
 
 @dataclass(frozen=True)
@@ -49,8 +50,9 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     (root / "data").mkdir(parents=True, exist_ok=True)
     grid = maps.QUICK if quick else maps.FULL
     table2 = cases.table2_section()
-    validation, validation_table = cases.validation_section(root)
-    runs = cases.named_runs(root)
+    with stored_runs(root / "data" / "runs"):  # a rerun reads its single runs back
+        validation, validation_table = cases.validation_section(root)
+        runs = cases.named_runs(root)
     results = maps.compute(root, grid, show_progress,
                            workers=1 if quick and workers is None else workers, solver=solver)
     map_data = maps.as_maps(results)

@@ -1,0 +1,59 @@
+"""Stored single runs: inside ``stored_runs`` a second simulate() of the same inputs reads
+the first one's result back (every array equal bit for bit, nothing integrated), other
+inputs integrate, and a damaged entry is integrated again."""
+
+import importlib
+from dataclasses import replace
+
+import numpy as np
+
+from iadsim import presets, simulate
+from iadsim.stored_runs import stored_runs
+
+#: The module (the package's ``simulate`` attribute is the function).
+simulate_module = importlib.import_module("iadsim.simulate")
+
+
+def short_scenario(kappa_hat=3.0):
+    scenario = presets.paper_scenario("constant-velocity", kappa_hat, 1.0)
+    return scenario.vehicle, scenario.environment, replace(scenario.case, duration_s=0.5)
+
+
+def assert_same(a, b):
+    assert (a.case_name, a.status, a.termination, a.message, a.nfev) == \
+        (b.case_name, b.status, b.termination, b.message, b.nfev)
+    assert a.time_s.tobytes() == b.time_s.tobytes()
+    assert a.states.tobytes() == b.states.tobytes()
+    assert a.derived.keys() == b.derived.keys()
+    for name in a.derived:
+        assert np.asarray(a.derived[name]).tobytes() == np.asarray(b.derived[name]).tobytes()
+
+
+def test_a_rerun_reads_the_stored_run_and_other_inputs_integrate(tmp_path, monkeypatch):
+    inputs = short_scenario()
+    with stored_runs(tmp_path):
+        first = simulate(*inputs)
+        assert len(list(tmp_path.glob("run-*.npz"))) == 1
+        calls = []
+        integrate = simulate_module._integrate
+        monkeypatch.setattr(simulate_module, "_integrate",
+                            lambda *a: calls.append(a) or integrate(*a))
+        again = simulate(*inputs)
+        assert calls == []  # read back, not integrated
+        assert_same(first, again)
+        other = simulate(*short_scenario(kappa_hat=30.0))
+        assert len(calls) == 1 and len(list(tmp_path.glob("run-*.npz"))) == 2
+        assert not np.array_equal(other.states[1], first.states[1])
+    outside = simulate(*inputs)  # no block: integrated, identical
+    assert len(calls) == 2
+    assert_same(first, outside)
+
+
+def test_a_damaged_entry_is_integrated_again(tmp_path):
+    inputs = short_scenario()
+    with stored_runs(tmp_path):
+        first = simulate(*inputs)
+        (entry,) = tmp_path.glob("run-*.npz")
+        entry.write_bytes(b"not a numpy file")
+        assert_same(first, simulate(*inputs))
+        assert entry.read_bytes().startswith(b"PK")  # rewritten whole
