@@ -19,9 +19,9 @@ KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
 
 pytest.importorskip("distributed")
 
-#: Four soft cases (milliseconds each) and three very stiff ones (a few tenths of a second
-#: each), which keep the workers busy when the kill comes.
-KAPPA_HATS = (0.1, 1.0, 10.0, 100.0, 1e7, 2e7, 4e7)
+#: Four soft cases (milliseconds each) and three very stiff ones (~1 s each), which keep
+#: the workers busy when the kill comes.
+KAPPA_HATS = (0.1, 1.0, 10.0, 100.0, 1e8, 2e8, 4e8)
 
 
 def sweep_spec():

@@ -3,9 +3,9 @@ recomputes nothing, and ends with the dataset of an uninterrupted run, bit for b
 
 The sweep runs as ``python -m iadsim sweep`` in its own process group with two local worker
 processes (the CLI default on two cores).  The grid has four soft cases, which the plan
-puts first, and three very stiff ones (kappa_hat >= 1e7: ~3e4 Tsit5 steps, a few tenths of
-a second each, hundreds of times a soft case): the kill lands once three chunk files exist,
-while the stiff chunks are still being integrated.  The rerun uses one process: where a chunk runs does not change it.
+puts first, and three very stiff ones (kappa_hat >= 1e8: ~1e5 Tsit5 steps, about a second
+each): the kill lands once three chunk files exist, while the stiff chunks are still
+being integrated.  The rerun uses one process: where a chunk runs does not change it.
 """
 
 import hashlib
@@ -38,7 +38,7 @@ SPEC_TOML = textwrap.dedent("""\
     chunk_size = 1
     [[sweep.axis]]
     path = "interface.kappa_hat"
-    values = [0.1, 1.0, 10.0, 100.0, 1.0e7, 2.0e7, 4.0e7]
+    values = [0.1, 1.0, 10.0, 100.0, 1.0e8, 2.0e8, 4.0e8]
     [sweep.solver]
     solver = "tsit5"
     """)
