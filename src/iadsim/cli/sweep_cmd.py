@@ -71,7 +71,7 @@ def register(commands) -> None:
     parser.add_argument("--linear-only", action="store_true",
                         help="only the linearised modes at the trim (no integration)")
     parser.add_argument("--no-fit", action="store_true",
-                        help="skip the eq-28 fits, regimes and linear modes")
+                        help="skip the eq-28 fits (regimes and linear modes are kept)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
 

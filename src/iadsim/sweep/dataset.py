@@ -33,6 +33,10 @@ RESULTS = {
                            "omega (aeroshell-pitch mode when there is no fitted omega)"),
     "linear_omega_rad_s": ("f", "rad/s", "|Im(lambda)| of that linearised mode"),
     "linear_mode_kind": ("s", None, "kind of that linearised mode"),
+    "least_damped_decay_per_s": ("f", "1/s", "Re(lambda) of the least-damped oscillatory mode "
+                                 "of the linearisation at the initial condition"),
+    "least_damped_omega_rad_s": ("f", "rad/s", "|Im(lambda)| of that least-damped mode"),
+    "least_damped_mode_kind": ("s", None, "kind of that least-damped mode"),
     "regime": ("s", None, "stability regime: divergent, stable or dynamically-unstable "
                "(docs/analysis.md amplitude measure)"),
     "start_amplitude_deg": ("f", "deg", "oscillation amplitude at the start (regime measure)"),
@@ -40,7 +44,12 @@ RESULTS = {
     "final_time_s": ("f", "s", "time the run stopped"),
     "final_mach": ("f", "1", "Mach number where the run stopped"),
     "final_alpha_deg": ("f", "deg", "aeroshell angle of attack where the run stopped"),
+    "final_altitude_m": ("f", "m", "altitude where the run stopped"),
     "max_abs_alpha_deg": ("f", "deg", "largest |alpha| of the aeroshell over the run"),
+    "final_amplitude_deg": ("f", "deg", "largest |alpha| of the aeroshell over the last second "
+                            "of the run (the whole run when shorter)"),
+    "max_abs_delta_theta_deg": ("f", "deg", "largest |theta - theta'| (hinge angle) over the "
+                                "run"),
     "termination": ("s", None, "stop reason: mach, alpha, alpha_iad, duration or "
                     "solver-failure"),
     "status": ("s", None, "solver status: success or failed"),

@@ -9,9 +9,11 @@
    manifest before anything is computed: a resumed run reuses it verbatim.
 2. **Compute** (:func:`compute_chunk`, the function the workers run).  A chunk is one
    compiled batched solve of exactly ``chunk_size`` cases (the last chunk of a solver is
-   padded by repeating its last case), then the eq-28 fits of the chunk's cases (one call
-   of :func:`iadsim.analysis.fast_fit.fit_many`) and per case the regime and the
-   linearised mode matching the fitted frequency.  A case's numbers depend only on the spec
+   padded by repeating its last case), then (``spec.fit``) the eq-28 fits of the chunk's
+   cases (one call of :func:`iadsim.analysis.fast_fit.fit_many`), and per case the motion
+   summary (peak |alpha|, |alpha| over the last second, peak |Delta theta|), the regime,
+   the least-damped linearised mode at the initial condition and the mode matching the
+   fitted frequency.  A case's numbers depend only on the spec
    and its chunk, never on the runner or on which chunks ran before: an interrupted and
    resumed sweep is identical to an uninterrupted one.
 3. **Store** each finished chunk atomically (:mod:`iadsim.sweep.store`).
@@ -32,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from iadsim.backends import STATUSES, TERMINATIONS
+from iadsim.dynamics import STATE_NAMES
 from iadsim.errors import InputError
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import dataset as sweep_dataset
@@ -165,24 +168,32 @@ def _chunk_fits(result, count: int) -> dict:
 
 def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row,
                   fit) -> None:
-    """Fit (given), regime and matching linear mode of one successful case, into
-    ``out[row]``."""
+    """Regime, linear modes at the initial condition and (with ``spec.fit``) the given
+    eq-28 fit of one successful case, into ``out[row]``."""
     from iadsim.analysis.modes import linear_modes, matching_mode
     from iadsim.analysis.regime import classify_regime
 
-    for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s", "r2"):
-        out[name][row] = getattr(fit, name)
-    out["fit_accepted"][row] = bool(fit.accepted)
-    out["fit_reason"][row] = fit.reason
+    if fit is not None:
+        for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s",
+                     "r2"):
+            out[name][row] = getattr(fit, name)
+        out["fit_accepted"][row] = bool(fit.accepted)
+        out["fit_reason"][row] = fit.reason
     if time_s.size >= 3:
         regime = classify_regime(time_s, alpha_deg, termination)
         out["regime"][row] = regime.regime
         out["start_amplitude_deg"][row] = regime.start_amplitude_deg
         out["end_amplitude_deg"][row] = regime.end_amplitude_deg
     modes = linear_modes(group.vehicle_at(position), group.environment, group.case)
-    omega = _long_omega(fit)
+    oscillating = [m for m in modes if m.oscillatory]
+    if oscillating:
+        least = max(oscillating, key=lambda m: m.decay_per_s)
+        out["least_damped_decay_per_s"][row] = least.decay_per_s
+        out["least_damped_omega_rad_s"][row] = least.omega_rad_s
+        out["least_damped_mode_kind"][row] = least.kind
+    omega = _long_omega(fit) if fit is not None else math.nan
     mode = None
-    if math.isfinite(omega) and any(m.oscillatory for m in modes):
+    if math.isfinite(omega) and oscillating:
         mode = matching_mode(modes, omega)
     else:
         # no fitted oscillation: the oscillatory pitch mode, else (an overdamped pitch
@@ -194,6 +205,19 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
         out["linear_decay_per_s"][row] = mode.decay_per_s
         out["linear_omega_rad_s"][row] = mode.omega_rad_s
         out["linear_mode_kind"][row] = mode.kind
+
+
+#: Span at the end of a run over which ``final_amplitude_deg`` is taken [s].
+FINAL_WINDOW_S = 1.0
+
+
+def _motion_summary(time_s, alpha_deg, delta_theta_deg, out, row) -> None:
+    """Peak |alpha|, |alpha| over the last second and peak |Delta theta| of one case."""
+    magnitude = np.abs(alpha_deg)
+    out["max_abs_alpha_deg"][row] = float(np.max(magnitude))
+    late = time_s >= time_s[-1] - FINAL_WINDOW_S
+    out["final_amplitude_deg"][row] = float(np.max(magnitude[late]))
+    out["max_abs_delta_theta_deg"][row] = float(np.max(np.abs(delta_theta_deg)))
 
 
 def _long_omega(fit) -> float:
@@ -248,11 +272,11 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
         state = result.final_state[row]
         out["final_mach"][row] = _final_mach(group, state)
         out["final_alpha_deg"][row] = math.degrees(math.atan2(state[1], state[0]))
-        time_s, alpha_deg = result.series(row)
-        out["max_abs_alpha_deg"][row] = float(np.max(np.abs(alpha_deg)))
-        if spec.fit:
-            _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row,
-                          fits[row])
+        out["final_altitude_m"][row] = float(state[STATE_NAMES.index("altitude_m")])
+        time_s, alpha_deg, delta_theta_deg = result.history(row)
+        _motion_summary(time_s, alpha_deg, delta_theta_deg, out, row)
+        _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row,
+                      fits.get(row))
     return out
 
 
@@ -441,7 +465,8 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
         part = store.read(chunk.index) if store else results[chunk.index]
         where = np.asarray(part["case_index"], dtype=np.int64)
         for name in arrays:
-            arrays[name][where] = part[name]
+            if name in part:  # (a chunk stored before the variable existed keeps its fill)
+                arrays[name][where] = part[name]
         history.scatter(histories, part, where)
     dataset = sweep_dataset.assemble(spec, arrays, _interface_values(spec),
                                      sweep_cases.describe_base(spec),
