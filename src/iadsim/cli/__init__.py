@@ -15,6 +15,7 @@ COMMAND_MODULES = (
     "iadsim.cli.aero_cmd",
     "iadsim.cli.analysis_cmd",
     "iadsim.cli.sweep_cmd",
+    "iadsim.cli.montecarlo_cmd",
     "iadsim.cli.rerun_cmd",
     "iadsim.cli.reproduce_cmd",
     "iadsim.cli.design_cmd",

@@ -146,8 +146,10 @@ def spec_from_args(args: argparse.Namespace):
 class _Progress:
     """tqdm bar over cases (done / total, rate, ETA), created at the first report."""
 
-    def __init__(self, enabled: bool) -> None:
+    def __init__(self, enabled: bool, unit: str = "case", desc: str = "sweep") -> None:
         self.enabled = enabled
+        self.unit = unit
+        self.desc = desc
         self.bar = None
         self.last = 0
         self.total = 0
@@ -160,7 +162,7 @@ class _Progress:
         if self.bar is None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=done, unit="case", desc="sweep",
+            self.bar = tqdm(total=total, initial=done, unit=self.unit, desc=self.desc,
                             file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
             self.last = done
             return

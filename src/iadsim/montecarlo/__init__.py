@@ -3,7 +3,7 @@
 A :class:`MonteCarloSpec` (:mod:`.spec`) is a run configuration plus dispersions over its
 dotted paths (:mod:`.distributions`); :mod:`.sampling` draws the inputs (pseudo-random,
 Latin hypercube, scrambled Sobol' or a Saltelli design, optional rank correlations);
-:func:`run` (:mod:`.run`) computes the runs on the sweep machinery and returns an
+:func:`run` (:mod:`.compute`) computes the runs on the sweep machinery and returns an
 :class:`xarray.Dataset` over ``run``; :mod:`.statistics` gives outcome probabilities and
 percentiles with intervals, :mod:`.sensitivity` Sobol' indices (SALib) and a ranking, and
 :mod:`.report` the figures and ``report.html`` / ``report.md``.  Importing this package
@@ -11,20 +11,33 @@ does not import JAX.
 """
 
 from iadsim.montecarlo.distributions import DISTRIBUTIONS, Dispersion
-from iadsim.montecarlo.sampling import inputs_dataset, sample_values
 from iadsim.montecarlo.spec import SAMPLERS, MonteCarloSpec, StopRule, from_dict, load
 
 
+def sample_values(spec, n=None):
+    """See :func:`iadsim.montecarlo.sampling.sample_values`: {path: sampled values}."""
+    from iadsim.montecarlo.sampling import sample_values as _sample
+
+    return _sample(spec, n)
+
+
+def inputs_dataset(spec, n=None):
+    """See :func:`iadsim.montecarlo.sampling.inputs_dataset`: the sampled inputs alone."""
+    from iadsim.montecarlo.sampling import inputs_dataset as _inputs
+
+    return _inputs(spec, n)
+
+
 def run(spec, n=None, output=None, **options):
-    """See :func:`iadsim.montecarlo.run.run`: the :class:`xarray.Dataset` of the runs."""
-    from iadsim.montecarlo.run import run as _run
+    """See :func:`iadsim.montecarlo.compute.run`: the :class:`xarray.Dataset` of the runs."""
+    from iadsim.montecarlo.compute import run as _run
 
     return _run(spec, n, output, **options)
 
 
 def run_configuration(dataset, run_index: int) -> dict:
-    """See :func:`iadsim.montecarlo.run.run_configuration`."""
-    from iadsim.montecarlo.run import run_configuration as _configuration
+    """See :func:`iadsim.montecarlo.compute.run_configuration`."""
+    from iadsim.montecarlo.compute import run_configuration as _configuration
 
     return _configuration(dataset, run_index)
 
