@@ -148,9 +148,9 @@ def test_killed_and_resumed_is_identical(mixed, tmp_path, assert_datasets_identi
 
 
 def test_stop_rule_and_cli(tmp_path, capsys):
-    spec_tables = tables([KAPPA], 64)
+    spec_tables = tables([KAPPA], 160)
     spec_tables["montecarlo"]["stop"] = {"regime": "dynamically-unstable",
-                                         "half_width": 0.16, "batch": 16}
+                                         "half_width": 0.12, "batch": 32}
     path = tmp_path / "mc.toml"
     path.write_text(tomli_w.dumps(spec_tables))
     output = tmp_path / "mc.nc"
@@ -159,10 +159,10 @@ def test_stop_rule_and_cli(tmp_path, capsys):
     printed = capsys.readouterr().out
     dataset = sweep_dataset.read(output)
     runs = dataset.sizes["run"]
-    assert runs % 16 == 0 and runs < 64  # stopped early, on a batch boundary
-    assert statistics.half_width(dataset, "dynamically-unstable") < 0.16
-    assert statistics.half_width(dataset.isel(run=slice(0, runs - 16)),
-                                 "dynamically-unstable") >= 0.16
+    assert runs % 32 == 0 and runs < 160  # stopped early, on a batch boundary
+    assert statistics.half_width(dataset, "dynamically-unstable") < 0.12
+    assert statistics.half_width(dataset.isel(run=slice(0, runs - 32)),
+                                 "dynamically-unstable") >= 0.12
     assert "stop rule met" in printed and "P(dynamically-unstable)" in printed.replace(" ", "")
     report = (tmp_path / "report" / "report.md").read_text()
     assert "interface.kappa_hat" in report and "dynamically-unstable" in report

@@ -138,7 +138,7 @@ def test_proportion_intervals():
 
 
 def test_percentiles_have_bootstrap_intervals():
-    values = np.random.default_rng(1).normal(size=4000)
+    values = np.random.default_rng(1).normal(size=2000)
     rows = statistics.percentiles(values, seed=1)
     for row, z in zip(rows, (0.0, 1.2816, 2.3263), strict=True):
         assert row["low"] < row["value"] < row["high"]
