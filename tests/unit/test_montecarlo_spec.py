@@ -229,3 +229,48 @@ def test_cli_prints_a_bad_spec_without_a_traceback(tmp_path, capsys):
     assert "-n: must be >= 1" in capsys.readouterr().err
     assert not (tmp_path / "o.nc").exists()
     assert math.isfinite(statistics.proportion_interval(1, 2)[1])
+
+
+def synthetic_dataset(sampler, n):
+    """A Monte Carlo dataset whose outputs are a known function of the inputs (no
+    integration): peak |alpha| = 2 + 3 x1 + x2^2 over uniform inputs, x3 without effect."""
+    dispersions = [{"path": path, "distribution": "uniform", "low": 0.0, "high": 1.0}
+                   for path in ("case.initial.alpha_deg", "case.initial.q_deg_s",
+                                "case.initial.theta_deg")]
+    spec = mc.from_dict(tables(dispersions, sampler=sampler, n=n))
+    dataset = mc.inputs_dataset(spec)
+    x1, x2 = dataset["case.initial.alpha_deg"].values, dataset["case.initial.q_deg_s"].values
+    peak = 2.0 + 3.0 * x1 + x2 ** 2
+    runs = dataset.sizes["run"]
+    dataset["max_abs_alpha_deg"] = ("run", peak, {"units": "deg"})
+    dataset["final_amplitude_deg"] = ("run", 0.5 * peak, {"units": "deg"})
+    dataset["least_damped_decay_per_s"] = ("run", x2 - 0.5, {"units": "1/s"})
+    dataset["regime"] = ("run", np.where(peak > 4.0, "dynamically-unstable", "stable"))
+    dataset["status"] = ("run", np.full(runs, "success"))
+    dataset.attrs.update({"sampler": sampler, "n": n, "seed": 7, "runs": runs,
+                          "montecarlo_json": spec.to_json(), "montecarlo_toml": spec.to_toml(),
+                          "dispersed_paths": ", ".join(spec.paths), "case": "synthetic",
+                          "stop_rule": ""})
+    return dataset
+
+
+def test_ranking_and_report_of_a_saltelli_dataset(tmp_path):
+    from iadsim.montecarlo import report
+
+    dataset = synthetic_dataset("saltelli", 256)
+    assert dataset.sizes["run"] == 256 * 5
+    rows = sensitivity.ranking(dataset)
+    assert [row["path"] for row in rows] == ["case.initial.alpha_deg", "case.initial.q_deg_s",
+                                             "case.initial.theta_deg"]
+    # analytic: Var(3 x1) = 0.75, Var(x2^2) = 4/45; ST1 = 0.75 / (0.75 + 4/45)
+    assert rows[0]["low"] <= 0.75 / (0.75 + 4 / 45) <= rows[0]["high"]
+    assert rows[2]["low"] <= 0.0 <= rows[2]["high"]
+    markdown, page = report.write_report(dataset, tmp_path / "report")
+    text = markdown.read_text()
+    assert "Sobol' total ST" in text and "P(" not in text
+    assert (tmp_path / "report" / "sobol_max_abs_alpha_deg.png").is_file()
+    assert page.read_text().count("data:image/png;base64,") >= 4
+    # another sampler ranks by rank correlation
+    rows = sensitivity.ranking(synthetic_dataset("lhs", 400))
+    assert rows[0]["path"] == "case.initial.alpha_deg" and rows[0]["value"] > 0.8
+    assert rows[2]["p_value"] > 1e-3

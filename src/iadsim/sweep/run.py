@@ -251,11 +251,15 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
     out = sweep_dataset.empty_results(cases.size)
     out.update(history.empty(cases.size))
     out["case_index"] = cases
+    for name in INTERFACE_NAMES:  # (the dataset's interface coordinates, without a
+        out[f"interface_{name}"] = np.empty(cases.size)  # second pass over the cases)
     out["spectral_radius_per_s"][:] = np.asarray(radius, dtype=float)
     fits = _chunk_fits(result, cases.size) if spec.fit else {}
     for row in range(cases.size):
         group_index, position = where[row]
         group = found[group_index]
+        for name in INTERFACE_NAMES:
+            out[f"interface_{name}"][row] = getattr(group, name)[position]
         termination = TERMINATIONS[int(result.termination[row])]
         status = STATUSES[int(result.status[row])]
         out["termination"][row] = termination
@@ -340,9 +344,12 @@ def _modes_from_eigenvalues(values) -> tuple[np.ndarray, np.ndarray]:
 # ----------------------------------------------------------------------------- the driver
 
 
+#: The interface of each case in both forms (dataset coordinates ``interface.<name>``).
+INTERFACE_NAMES = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad")
+
+
 def _interface_values(spec: SweepSpec) -> dict[str, np.ndarray]:
-    out = {name: np.empty(spec.size) for name in
-           ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad")}
+    out = {name: np.empty(spec.size) for name in INTERFACE_NAMES}
     for group in sweep_cases.groups(spec):
         for name in out:
             out[name][group.indices] = getattr(group, name)
@@ -461,6 +468,8 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
                                   **summary)
     arrays = sweep_dataset.empty_results(spec.size)
     histories = history.empty(spec.size)
+    interface = {name: np.empty(spec.size) for name in INTERFACE_NAMES}
+    interface_stored = True
     for chunk in chunks:
         part = store.read(chunk.index) if store else results[chunk.index]
         where = np.asarray(part["case_index"], dtype=np.int64)
@@ -468,7 +477,14 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
             if name in part:  # (a chunk stored before the variable existed keeps its fill)
                 arrays[name][where] = part[name]
         history.scatter(histories, part, where)
-    dataset = sweep_dataset.assemble(spec, arrays, _interface_values(spec),
+        for name in INTERFACE_NAMES:
+            if f"interface_{name}" in part:
+                interface[name][where] = part[f"interface_{name}"]
+            else:
+                interface_stored = False
+    if not interface_stored:  # chunks stored before they carried the interface
+        interface = _interface_values(spec)
+    dataset = sweep_dataset.assemble(spec, arrays, interface,
                                      sweep_cases.describe_base(spec),
                                      extra=history.dataset_variables(histories, spec.shape))
     failures = int(np.sum(arrays["status"] != "success"))
