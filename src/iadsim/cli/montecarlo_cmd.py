@@ -25,7 +25,7 @@ def register(commands) -> None:
                     "configuration plus a [montecarlo] table), run every sample with the "
                     "batched compiled backend (chunked, resumable, local processes or dask), "
                     "write an xarray dataset over 'run' to NetCDF and print the outcome "
-                    "probabilities with 95 %% intervals and the peak |alpha| percentiles. "
+                    "probabilities with 95 % intervals and the peak |alpha| percentiles. "
                     "See docs/montecarlo.md.")
     parser.add_argument("spec", type=Path, metavar="SPEC.toml",
                         help="run configuration with a [montecarlo] table")
