@@ -71,7 +71,7 @@ def register(commands) -> None:
     parser.add_argument("--linear-only", action="store_true",
                         help="only the linearised modes at the trim (no integration)")
     parser.add_argument("--no-fit", action="store_true",
-                        help="skip the eq-28 fits, regimes and linear modes")
+                        help="skip the eq-28 fits (regimes and linear modes are kept)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
 
@@ -146,8 +146,10 @@ def spec_from_args(args: argparse.Namespace):
 class _Progress:
     """tqdm bar over cases (done / total, rate, ETA), created at the first report."""
 
-    def __init__(self, enabled: bool) -> None:
+    def __init__(self, enabled: bool, unit: str = "case", desc: str = "sweep") -> None:
         self.enabled = enabled
+        self.unit = unit
+        self.desc = desc
         self.bar = None
         self.last = 0
         self.total = 0
@@ -160,7 +162,7 @@ class _Progress:
         if self.bar is None:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, initial=done, unit="case", desc="sweep",
+            self.bar = tqdm(total=total, initial=done, unit=self.unit, desc=self.desc,
                             file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
             self.last = done
             return
