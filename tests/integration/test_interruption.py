@@ -57,6 +57,14 @@ def environment():
     return {**os.environ, "OPENBLAS_NUM_THREADS": "1", "JAX_PLATFORMS": "cpu"}
 
 
+def interactive_sigint():
+    """In the child before exec: SIGINT as in a terminal's foreground job.  A process
+    started with SIGINT ignored keeps ignoring it (POSIX; CPython then installs no
+    KeyboardInterrupt handler), and a test worker may have inherited or set SIG_IGN
+    (another test's cluster or pool), which let the sweep run to the end."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def chunk_files(output):
     directory = default_directory(output)
     return sorted(directory.glob("chunk-*.npz")) if directory.exists() else []
@@ -74,7 +82,8 @@ def fingerprint(paths):
 
 def kill_part_way(command, output, sig=signal.SIGKILL):
     process = subprocess.Popen(command, env=environment(), stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, start_new_session=True)
+                               stderr=subprocess.PIPE, start_new_session=True,
+                               preexec_fn=interactive_sigint)
     deadline = time.monotonic() + START_TIMEOUT_S
     try:
         while len(chunk_files(output)) < KILL_AFTER_CHUNKS:
@@ -147,7 +156,8 @@ def test_ctrl_c_keeps_the_finished_chunks_and_says_so(tmp_path):
     output = tmp_path / "sweep.nc"
     command = sweep_command(spec_path, output, workers=2)
     process = subprocess.Popen(command, env=environment(), stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, start_new_session=True)
+                               stderr=subprocess.PIPE, start_new_session=True,
+                               preexec_fn=interactive_sigint)
     deadline = time.monotonic() + START_TIMEOUT_S
     while len(chunk_files(output)) < KILL_AFTER_CHUNKS:
         assert process.poll() is None, process.stderr.read().decode()
