@@ -3,7 +3,8 @@
 from iadsim.case import Case, InitialState
 from iadsim.environment import Environment
 from iadsim.errors import IadsimError, InputError
-from iadsim.simulate import SolverOptions, simulate
+from iadsim.simulate import simulate
+from iadsim.solver_options import SolverOptions
 from iadsim.trajectory import Trajectory
 from iadsim.vehicle import Body, Interface, Vehicle
 

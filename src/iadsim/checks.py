@@ -70,3 +70,10 @@ def csv_header_and_rows(path, columns_hint: str):
     header_number, header_text = rows[0]
     header = [name.strip() for name in next(csv.reader([header_text]))]
     return header_number, header, rows[1:]
+
+
+def integer_at_least(field: str, value: object, low: int) -> int:
+    """An ``int`` (not a bool) of at least ``low``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise InputError(field, f"be an integer >= {low}", value)
+    return value

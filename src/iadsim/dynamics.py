@@ -15,6 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from iadsim.case import Case
+from iadsim.environment import Environment
 from iadsim.vehicle import Body, Vehicle
 
 STATE_NAMES = (
@@ -232,6 +234,24 @@ class EquationsOfMotion:
             solution = xp.linalg.solve(matrix, forces[..., None])[..., 0]
         return xp.moveaxis(solution, -1, 0) if solution.ndim == 2 else solution
 
+    def hinge_force(self, y, loads: Loads, accelerations):
+        """Force the IAD exerts on the aeroshell through C, in aeroshell axes (x, z).
+
+        Newton's law for the aeroshell alone: m a_CM minus its own external loads (aero,
+        thrust, weight), with a_CM = a_C + dQ/dt (y x r) - Q^2 r and
+        a_C = (du/dt + Q w, dw/dt - Q u).  ``loads`` and ``accelerations`` are those of
+        :meth:`loads` and :meth:`accelerations` at ``y``.
+        """
+        du, dw, dq, _ = accelerations
+        shell = self.vehicle.aeroshell
+        r_x, r_z, m = shell.x_cm_m, shell.z_cm_m, shell.mass_kg
+        q, u, w = y[2], y[0], y[1]
+        a_cm = (du + q * w + dq * r_z - q * q * r_x, dw - q * u - dq * r_x - q * q * r_z)
+        return tuple(
+            m * a_cm[i] - loads.aero_force[i] - loads.thrust_force[i] - loads.gravity_force[i]
+            for i in range(2)
+        )
+
     def __call__(self, t, y, xp=np):
         """dy/dt for state ``y`` (time does not enter explicitly)."""
         du, dw, dq, dq_iad = self.accelerations(y, xp)
@@ -246,6 +266,16 @@ class EquationsOfMotion:
             u * xp.sin(theta) - w * xp.cos(theta),  # eq (22)
             u * xp.cos(theta) + w * xp.sin(theta),
         ])
+
+
+def equations_for(vehicle: Vehicle, environment: Environment, case: Case) -> EquationsOfMotion:
+    """The vector field of a case (gravity switched by the case)."""
+    return EquationsOfMotion(
+        vehicle=vehicle,
+        atmosphere=environment.atmosphere,
+        gravity_m_s2=environment.gravity_m_s2 if case.gravity else 0.0,
+        virtual_thrust=case.virtual_thrust,
+    )
 
 
 def mechanical_energy(vehicle: Vehicle, y, gravity_m_s2: float = 0.0, xp=np):

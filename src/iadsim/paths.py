@@ -40,7 +40,7 @@ def _fields(obj, skip=()) -> dict:
 def vehicle_preset_tables(name: str) -> dict:
     """The bodies of a vehicle preset as explicit tables (aero with the stable C_mQ, which
     the vehicle's ``cmq`` setting acts on when loaded)."""
-    from iadsim.aero.config import aero_to_table
+    from iadsim.config.aero import aero_to_table
 
     vehicle = presets.paper_vehicle("stable") if name == "paper" else None
     if vehicle is None:
@@ -124,7 +124,7 @@ def _explicit_aero(aero: dict, body: str) -> dict:
     if not isinstance(aero, dict) or aero.get("model") != "newtonian" \
             or "geometry" not in aero:
         return copy.deepcopy(aero)
-    from iadsim.aero.config import geometry_from_table, geometry_to_table
+    from iadsim.config.aero import geometry_from_table, geometry_to_table
 
     geometry = aero["geometry"]
     if isinstance(geometry, str) or (isinstance(geometry, dict) and "preset" in geometry):

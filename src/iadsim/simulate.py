@@ -5,69 +5,26 @@ failure is reported in the trajectory (status / reason), never as a silent NaN.
 """
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from iadsim import atmosphere, checks
+from iadsim import atmosphere
 from iadsim.case import Case, initial_state_vector
 from iadsim.constants import DEG
-from iadsim.dynamics import EquationsOfMotion, flow_at_c
+from iadsim.dynamics import EquationsOfMotion, equations_for, flow_at_c
 from iadsim.environment import Environment
-from iadsim.errors import InputError
+from iadsim.solver_options import METHODS, SolverOptions, output_times
 from iadsim.trajectory import Trajectory, derived_quantities
 from iadsim.vehicle import Vehicle
 
-METHODS = ("LSODA", "Radau", "BDF", "RK45", "DOP853")
-
-
-@dataclass(frozen=True)
-class SolverOptions:
-    """Integrator settings.
-
-    Parameters
-    ----------
-    method
-        A ``solve_ivp`` method; LSODA (default) switches to BDF when the interface is stiff.
-    rtol, atol
-        Relative and absolute tolerances (atol applies to SI state components).
-    samples_per_s
-        Output sampling rate; the aeroshell pitch period is about 0.5 s.
-    max_steps
-        Give up (status 'failed') after this many right-hand-side evaluations.
-    """
-
-    method: str = "LSODA"
-    rtol: float = 1e-8
-    atol: float = 1e-10
-    samples_per_s: float = 200.0
-    max_steps: int = 5_000_000
-
-    def __post_init__(self) -> None:
-        checks.one_of("method", self.method, METHODS)
-        checks.in_range("rtol", self.rtol, 1e-14, 1e-2)
-        checks.in_range("atol", self.atol, 1e-16, 1.0)
-        checks.in_range("samples_per_s", self.samples_per_s, 1.0, 1e6)
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or \
-                self.max_steps < 10:
-            raise InputError("max_steps", "be an integer >= 10", self.max_steps)
+__all__ = ["METHODS", "SolverOptions", "equations_for", "simulate"]
 
 
 class _SolverAbort(Exception):
     def __init__(self, reason: str) -> None:
         super().__init__(reason)
         self.reason = reason
-
-
-def equations_for(vehicle: Vehicle, environment: Environment, case: Case) -> EquationsOfMotion:
-    """The vector field of a case (gravity switched by the case)."""
-    return EquationsOfMotion(
-        vehicle=vehicle,
-        atmosphere=environment.atmosphere,
-        gravity_m_s2=environment.gravity_m_s2 if case.gravity else 0.0,
-        virtual_thrust=case.virtual_thrust,
-    )
 
 
 def _events(eom: EquationsOfMotion, case: Case):
@@ -129,8 +86,7 @@ def simulate(vehicle: Vehicle, environment: Environment, case: Case,
         return dydt
 
     events, names = _events(eom, case)
-    samples = max(int(math.ceil(case.duration_s * solver.samples_per_s)), 1)
-    t_eval = np.linspace(0.0, case.duration_s, samples + 1)
+    t_eval = output_times(case.duration_s, solver.samples_per_s)
     try:
         # An overflowing state (e.g. eta_hat = 1e300) ends the run through the finiteness
         # checks of ``rhs`` with one reason, not with a screenful of RuntimeWarnings.

@@ -44,15 +44,9 @@ def derived_quantities(eom: EquationsOfMotion, states: np.ndarray) -> dict[str, 
     y = states
     flow = flow_at_c(y, eom.atmosphere)
     loads = eom.loads(y)
-    du, dw, dq, _ = eom.accelerations(y)
+    hinge = eom.hinge_force(y, loads, eom.accelerations(y))
     shell = eom.vehicle.aeroshell
-    r_x, r_z, m = shell.x_cm_m, shell.z_cm_m, shell.mass_kg
-    q, u, w = y[2], y[0], y[1]
-    a_cm = (du + q * w + dq * r_z - q * q * r_x, dw - q * u - dq * r_x - q * q * r_z)
-    hinge = tuple(
-        m * a_cm[i] - loads.aero_force[i] - loads.thrust_force[i] - loads.gravity_force[i]
-        for i in range(2)
-    )
+    r_x, r_z, q = shell.x_cm_m, shell.z_cm_m, y[2]
     aero = loads.aero_moment + _moment_about_cm(r_x, r_z, loads.aero_force)
     iad_force = _moment_about_cm(r_x, r_z, hinge)
     thrust = _moment_about_cm(r_x, r_z, loads.thrust_force)

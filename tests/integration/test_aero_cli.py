@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from iadsim.aero.newtonian import coefficient_table, pitot_cp_max
-from iadsim.aero.paper_geometry import paper_aeroshell_geometry, table2_comparison
 from iadsim.aero.tabulated import read_aero_table_csv
 from iadsim.cli import main
+from iadsim.presets.paper_geometry import paper_aeroshell_geometry, table2_comparison
 
 SPHERE_CONE_TOML = """
 shape = "sphere-cone"

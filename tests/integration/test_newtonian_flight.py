@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from iadsim import config, presets, simulate
-from iadsim.aero.paper_geometry import paper_newtonian_aero
 from iadsim.aero.tabulated import TabulatedAero
+from iadsim.presets.paper_geometry import paper_newtonian_aero
 
 CASES = [(3.0, 2.0), (1000.0, 2.0), (3.0, 0.05), (0.001, 2.0)]
 

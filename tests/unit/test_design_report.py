@@ -6,8 +6,8 @@ import numpy as np
 
 from iadsim import presets
 from iadsim.design import Margin, trim_reference
-from iadsim.design.report import curve_crossings, fig6_section, row_sign_changes
 from iadsim.design.spectrum import spectrum
+from iadsim.reproduce.design_section import curve_crossings, fig6_section, row_sign_changes
 
 
 def test_row_sign_change_is_interpolated_in_log_kappa():

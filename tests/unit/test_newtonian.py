@@ -369,7 +369,7 @@ def test_sphere_cone_axial_force_error_falls_as_panels_squared():
 
 
 def test_isotensoid_derivatives_converge_at_second_order():
-    from iadsim.aero.paper_geometry import paper_iad_geometry
+    from iadsim.presets.paper_geometry import paper_iad_geometry
 
     g = paper_iad_geometry()
     reference = small_alpha_derivatives(g.profile(25600), CP_MAX)

@@ -1,4 +1,4 @@
-"""Aerodynamic models from TOML tables (iadsim.aero.config) and back."""
+"""Aerodynamic models from TOML tables (iadsim.config.aero) and back."""
 
 import math
 
@@ -6,16 +6,16 @@ import numpy as np
 import pytest
 
 from iadsim import presets
-from iadsim.aero.config import (
+from iadsim.aero.linear import LinearAero
+from iadsim.aero.tabulated import TabulatedAero, write_aero_table_csv
+from iadsim.config.aero import (
     aero_from_table,
     aero_to_table,
     geometry_from_table,
     geometry_to_table,
 )
-from iadsim.aero.linear import LinearAero
-from iadsim.aero.paper_geometry import paper_aeroshell_geometry, paper_iad_geometry
-from iadsim.aero.tabulated import TabulatedAero, write_aero_table_csv
 from iadsim.errors import InputError
+from iadsim.presets.paper_geometry import paper_aeroshell_geometry, paper_iad_geometry
 
 NEWTONIAN = {"model": "newtonian", "geometry": "paper", "mach": [3.0, 5.0], "gamma": 1.33,
              "alpha_max_deg": 40.0, "alpha_step_deg": 2.0, "panels": 100}

@@ -77,7 +77,7 @@ def test_the_checker_finds_each_unsafe_construct():
 
 def test_package_source_neither_unpickles_nor_evaluates():
     modules = sorted(PACKAGE.rglob("*.py"))
-    assert len(modules) > 30 and PACKAGE / "config.py" in modules
+    assert len(modules) > 30 and PACKAGE / "config" / "__init__.py" in modules
     found = [item for path in modules
              for item in unsafe_uses(path.read_text(encoding="utf-8"),
                                      str(path.relative_to(PACKAGE)))]

@@ -381,7 +381,7 @@ def test_spec_and_cases_do_not_import_jax():
 def test_newtonian_coefficients_are_derived_once_per_distinct_geometry(monkeypatch):
     from pathlib import Path
 
-    from iadsim.aero import config as aero_config
+    from iadsim.config import aero as aero_config
 
     calls = []
     derive = aero_config._derive_newtonian

@@ -10,9 +10,9 @@ import pytest
 from iadsim.aero.derivatives import static_slopes
 from iadsim.aero.geometry import SphereCone
 from iadsim.aero.newtonian import coefficient_table, newtonian_coefficients, pitot_cp_max
-from iadsim.aero.paper_geometry import paper_newtonian_aero
 from iadsim.aero.tabulated import TabulatedAero, read_aero_table_csv, write_aero_table_csv
 from iadsim.errors import InputError
+from iadsim.presets.paper_geometry import paper_newtonian_aero
 
 GEOMETRY = SphereCone(70.0, 1.125, 2.25, 0.16875, 0.615, 15.9, 4.5)
 ALPHA_DEG = np.arange(0.0, 61.0, 2.0)

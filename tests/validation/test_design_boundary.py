@@ -24,7 +24,7 @@ import pytest
 
 from iadsim import presets
 from iadsim.design import trace_boundaries, trim_reference
-from iadsim.design.report import curve_crossings, row_sign_changes
+from iadsim.reproduce.design_section import curve_crossings, row_sign_changes
 from iadsim.sweep import Axis, SweepSpec, run_sweep
 
 BOX = ((1e-3, 1e3), (0.05, 5.0))

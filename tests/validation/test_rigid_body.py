@@ -8,16 +8,14 @@ from scipy.integrate import solve_ivp
 from iadsim import presets
 from iadsim.analysis.modes import linear_modes
 from iadsim.analysis.rigid_body import (
-    AMPLITUDE_RATIO_RTOL,
-    ValidationSettings,
     constant_density_amplitude_ratio,
     constant_velocity_decay,
     exponential_descent_alpha,
     locked_coefficients,
     slowly_varying_amplitude_ratio,
-    validation_table,
 )
 from iadsim.errors import InputError
+from iadsim.validation import AMPLITUDE_RATIO_RTOL, ValidationSettings, validation_table
 
 # Paper Tables 1 and 2 (shared/paper), transcribed for the hand transfer below.
 M1, I1, X1, S1, D1 = 2648.0, 2863.0, -0.44, 15.9, 4.5
@@ -207,7 +205,7 @@ def test_bessel_solution_tends_to_constant_density_as_k_vanishes():
 def test_descent_run_follows_the_bessel_solution_at_the_pair_cm():
     # At 0.1 deg (linear) with neutral C_mQ: measured 1.1e-3 of the amplitude, the dropped
     # rho^2 terms.  alpha at C instead of the CM is 9e-3 off (Q l / V up to 1.1e-3 deg).
-    from iadsim.analysis.rigid_body import exponential_descent_comparison
+    from iadsim.validation import exponential_descent_comparison
 
     run = exponential_descent_comparison(ValidationSettings(cmq="neutral", alpha_deg=0.1))
     amplitude = np.max(np.abs(run.simulated_alpha_deg))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from iadsim.aero.newtonian import newtonian_coefficients, pitot_cp_max
-from iadsim.aero.paper_geometry import (
+from iadsim.presets.paper_geometry import (
     TABLE2_GAMMA,
     TABLE2_MACH,
     computed_table2,

@@ -65,7 +65,7 @@ class TabulatedAero:
         must equal the Body's reference area and length.
     source
         The config table that built the model (written back by
-        :func:`iadsim.aero.config.aero_to_table`).
+        :func:`iadsim.config.aero.aero_to_table`).
 
     Notes
     -----

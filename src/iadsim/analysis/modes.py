@@ -1,6 +1,6 @@
 """Linearised stability: Jacobian of the equations of motion at a trim, and its modes.
 
-The vector field is the simulation's own (:func:`iadsim.simulate.equations_for`), so the
+The vector field is the simulation's own (:func:`iadsim.dynamics.equations_for`), so the
 virtual-thrust and gravity switches of the case are honoured and no equation is written
 twice.  The Jacobian is taken by central differences in a reduced set of coordinates:
 
@@ -29,9 +29,9 @@ import numpy as np
 from iadsim import checks
 from iadsim.case import Case
 from iadsim.constants import DEG
+from iadsim.dynamics import equations_for
 from iadsim.environment import Environment
 from iadsim.errors import InputError
-from iadsim.simulate import equations_for
 from iadsim.trajectory import Trajectory
 from iadsim.vehicle import Vehicle
 

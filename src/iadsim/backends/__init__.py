@@ -1,22 +1,17 @@
 """Compiled batched backends.
 
 :mod:`iadsim.backends.jax_backend` (JAX + diffrax) imports JAX and enables float64 when it
-is imported; this package module does not, so the core package and the sweep spec stay
-importable without JAX.  The backend's options live here for the same reason.
+is imported; this package module does not, so the sweep spec and the command line stay
+quick to import.  The backend's options are :mod:`iadsim.solver_options`' (re-exported).
 """
 
-import math
-from dataclasses import dataclass
-
-import numpy as np
-
-from iadsim import checks
-from iadsim.errors import InputError
-
-EXPLICIT = ("tsit5", "dopri5", "dopri8")
-#: Stiff solvers: the Rosenbrock method of the backend, and diffrax's ESDIRK methods.
-IMPLICIT = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5")
-SOLVERS = EXPLICIT + IMPLICIT + ("auto",)
+from iadsim.solver_options import (
+    EXPLICIT,
+    IMPLICIT,
+    SOLVERS,
+    BackendOptions,
+    output_times,
+)
 
 #: Termination codes, in the vocabulary of :class:`iadsim.Trajectory`.
 #: "altitude-range": the case left its atmosphere's valid altitudes (a failure).
@@ -24,98 +19,5 @@ TERMINATIONS = ("duration", "mach", "alpha", "alpha_iad", "solver-failure", "alt
 #: Status codes.
 STATUSES = ("success", "failed")
 
-
-@dataclass(frozen=True)
-class BackendOptions:
-    """Settings of the batched solver.
-
-    Parameters
-    ----------
-    solver
-        'auto': ``soft_solver`` for cases whose Jacobian spectral radius at t = 0 is below
-        ``stiff_radius_per_s``, ``stiff_solver`` above; or one solver for every case.
-    soft_solver, stiff_solver
-        The two solvers of 'auto'.
-    rtol
-        Relative tolerance.
-    atol_angle_rad, atol_rate_rad_s, atol_speed_m_s, atol_position_m
-        Absolute tolerances by kind of state component: pitch angles; pitch rates; u, w;
-        altitude and downrange.
-    samples_per_s
-        Rate of the output grid ``linspace(0, duration, ceil(duration * rate) + 1)`` -- the
-        grid of the SciPy path's ``t_eval``.
-    max_steps
-        A case gives up (status 'failed', termination 'solver-failure') after this many
-        steps in one output segment.
-    min_step_s
-        A case gives up the same way when its step size falls below this [s]: a step-size
-        collapse.  A NaN in the state makes every step's error estimate infinite, so the
-        step shrinks fivefold per rejection; this ends such a case after 9 rejected steps
-        (measured) instead of ~420, when the step underflows.  1e-10 s is 1e5 times
-        below the steps of kappa_hat = 1e8 with Tsit5.
-    stiff_radius_per_s
-        Threshold of 'auto' [1/s].  Tsit5 is stable up to |lambda| dt ~ 3.3, so its steps
-        grow with the radius (~7 per second of flight per 1/s of radius), while Rodas4
-        needs ~1100 per 20 s flight at any radius for ~2.5x the cost per step: explicit
-        wins below ~200 1/s (measurements in docs/sweeps.md).
-    implicit_pcoeff, implicit_icoeff
-        PID step-size coefficients for the implicit solvers (PI control: with the default
-        I controller Kvaerno5 rejected ~30 % of its steps on stiff free flights).
-
-    Notes
-    -----
-    The defaults keep the largest |alpha| difference from the SciPy reference (LSODA,
-    rtol 1e-8, atol 1e-10) below ~5e-4 deg over the paper's map (tests/validation).
-    """
-
-    solver: str = "auto"
-    soft_solver: str = "tsit5"
-    stiff_solver: str = "rodas4"
-    rtol: float = 1e-6
-    atol_angle_rad: float = 1e-7
-    atol_rate_rad_s: float = 1e-6
-    atol_speed_m_s: float = 1e-4
-    atol_position_m: float = 1e-2
-    samples_per_s: float = 200.0
-    max_steps: int = 200_000
-    min_step_s: float = 1e-10
-    stiff_radius_per_s: float = 200.0
-    implicit_pcoeff: float = 0.3
-    implicit_icoeff: float = 0.4
-
-    def __post_init__(self) -> None:
-        checks.one_of("solver", self.solver, SOLVERS)
-        checks.one_of("soft_solver", self.soft_solver, EXPLICIT + IMPLICIT)
-        checks.one_of("stiff_solver", self.stiff_solver, EXPLICIT + IMPLICIT)
-        checks.in_range("rtol", self.rtol, 1e-13, 1e-2)
-        for name in ("atol_angle_rad", "atol_rate_rad_s", "atol_speed_m_s", "atol_position_m",
-                     "stiff_radius_per_s"):
-            checks.positive(name, getattr(self, name))
-        checks.in_range("samples_per_s", self.samples_per_s, 1e-3, 1e5)
-        if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, int) or \
-                self.max_steps < 10:
-            raise InputError("max_steps", "be an integer >= 10", self.max_steps)
-        checks.in_range("min_step_s", self.min_step_s, 1e-300, 1.0)
-        checks.in_range("implicit_pcoeff", self.implicit_pcoeff, 0.0, 1.0)
-        checks.in_range("implicit_icoeff", self.implicit_icoeff, 0.0, 1.0)
-
-    def atol_vector(self) -> np.ndarray:
-        """Absolute tolerance per state component (:data:`iadsim.dynamics.STATE_NAMES`)."""
-        return np.array([self.atol_speed_m_s, self.atol_speed_m_s, self.atol_rate_rad_s,
-                         self.atol_rate_rad_s, self.atol_angle_rad, self.atol_angle_rad,
-                         self.atol_position_m, self.atol_position_m])
-
-    def solver_for(self, radius_per_s: float) -> str:
-        """The solver 'auto' picks for a case of this spectral radius."""
-        if self.solver != "auto":
-            return self.solver
-        return self.stiff_solver if radius_per_s > self.stiff_radius_per_s \
-            else self.soft_solver
-
-
-def output_times(duration_s: float, samples_per_s: float) -> np.ndarray:
-    """The output grid: identical to the SciPy path's ``t_eval`` for the same rate."""
-    samples = max(int(math.ceil(duration_s * samples_per_s)), 1)
-    return np.linspace(0.0, duration_s, samples + 1)
-
-
+__all__ = ["EXPLICIT", "IMPLICIT", "SOLVERS", "STATUSES", "TERMINATIONS", "BackendOptions",
+           "output_times"]

@@ -11,12 +11,12 @@ import sys
 import tomllib
 from pathlib import Path
 
-from iadsim.aero import paper_geometry
-from iadsim.aero.config import geometry_from_table
 from iadsim.aero.geometry import DEFAULT_PANELS
 from iadsim.aero.newtonian import alpha_grid_deg, coefficient_table
 from iadsim.aero.tabulated import aero_table_csv_text
+from iadsim.config.aero import geometry_from_table
 from iadsim.errors import InputError
+from iadsim.presets import paper_geometry
 
 PRESETS = ("paper",)
 LABELS = {

@@ -14,15 +14,15 @@ from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.analysis.fit import PAPER_R2_THRESHOLD, fit_decay
 from iadsim.analysis.modes import frozen_modes_along, linear_modes
 from iadsim.analysis.regime import TERMINATIONS, classify_regime
-from iadsim.analysis.rigid_body import (
+from iadsim.cli.common import add_run_arguments, run_config_from_args
+from iadsim.errors import InputError
+from iadsim.simulate import simulate
+from iadsim.validation import (
     LINEAR_LIMIT_DEG,
     VALIDATION_ALPHA_DEG,
     ValidationSettings,
     validation_table,
 )
-from iadsim.cli.common import add_run_arguments, run_config_from_args
-from iadsim.errors import InputError
-from iadsim.simulate import simulate
 
 FORMATS = ("text", "json")
 

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from iadsim import __version__
-from iadsim.design.report import fig6_section
 from iadsim.explorer import page as explorer_page
 from iadsim.reproduce import cases, claims, maps, report
+from iadsim.reproduce.design_section import fig6_section
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from iadsim import io, presets
+from iadsim import io, presets, validation
 from iadsim.analysis import rigid_body
 from iadsim.analysis.regime import classify_regime, oscillation_peaks
 from iadsim.reproduce import figures
@@ -32,7 +32,7 @@ class NamedRun:
 
 
 def table2_section() -> Section:
-    from iadsim.aero.paper_geometry import table2_comparison
+    from iadsim.presets.paper_geometry import table2_comparison
 
     comparison = table2_comparison()
     rows = []
@@ -65,11 +65,11 @@ def _cmq_bound_sentence(body: str, rows: dict) -> str:
 
 
 def validation_section(root: Path) -> tuple[Section, list]:
-    table = rigid_body.validation_table()
+    table = validation.validation_table()
     rows = [[row.quantity, f"{row.closed_form:.6g}", f"{row.simulated:.6g}",
              f"{100 * row.relative_difference:+.3f} %", f"{100 * row.tolerance:g} % "
              f"({row.tolerance_name})", "pass" if row.passed else "FAIL"] for row in table]
-    settings = rigid_body.ValidationSettings()
+    settings = validation.ValidationSettings()
     scenario = presets.paper_scenario("free-flight", settings.stiff_kappa_hat, 2.0,
                                       settings.cmq)
     case = settings.linear_case(scenario.case)
@@ -83,7 +83,7 @@ def validation_section(root: Path) -> tuple[Section, list]:
     path = figures.validation(trajectory, start * ratio,
                               "Rigid-body validation: locked hinge, Mars free flight",
                               root / "validation.png")
-    descent = rigid_body.exponential_descent_comparison(settings)
+    descent = validation.exponential_descent_comparison(settings)
     descent_path = figures.validation_curve(
         descent.trajectory.time_s, descent.simulated_alpha_deg, descent.closed_alpha_deg,
         "Rigid-body validation: constant V, exponential atmosphere",

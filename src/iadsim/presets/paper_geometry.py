@@ -21,7 +21,7 @@ Flow
     consistent with Table 2's C_A + C_N,alpha = 1.8259 for the aeroshell.
 """
 
-from iadsim import checks, constants, presets
+from iadsim import checks, constants
 from iadsim.aero.geometry import DEFAULT_PANELS, Isotensoid, SphereCone
 from iadsim.aero.newtonian import (
     alpha_grid_deg,
@@ -30,6 +30,7 @@ from iadsim.aero.newtonian import (
     small_alpha_derivatives,
 )
 from iadsim.aero.tabulated import TabulatedAero
+from iadsim.presets import paper_aero
 
 BODIES = ("aeroshell", "iad")
 
@@ -75,7 +76,7 @@ def paper_geometry(body: str):
 
 def table2_values(body: str) -> dict[str, float]:
     """Table 2 of the paper for ``body``, with the stable (negative) C_mQ."""
-    model = presets.paper_aero(body, "stable")
+    model = paper_aero(body, "stable")
     return {
         "ca_max": model.ca_max,
         "cn_alpha_per_rad": model.cn_alpha_per_rad,

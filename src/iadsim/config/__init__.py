@@ -25,7 +25,7 @@ from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.case import Case, InitialState
 from iadsim.environment import Environment
 from iadsim.errors import InputError
-from iadsim.simulate import SolverOptions
+from iadsim.solver_options import SolverOptions
 from iadsim.vehicle import Body, Interface, Vehicle
 
 SECTIONS = ("vehicle", "interface", "environment", "case", "solver")
@@ -124,7 +124,7 @@ def _aero(table: dict, body: str, base_dir: Path, cmq: str, base_model):
             raise InputError(f"vehicle.{body}.aero", "be given (no default without a preset)",
                              "missing")
         return base_model
-    from iadsim.aero.config import aero_from_table
+    from iadsim.config.aero import aero_from_table
 
     try:
         return aero_from_table(table, body, base_dir, cmq)

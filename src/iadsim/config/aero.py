@@ -41,9 +41,9 @@ from iadsim import checks, presets
 from iadsim.aero.geometry import DEFAULT_PANELS, Isotensoid, Profile, SphereCone, read_profile_csv
 from iadsim.aero.linear import CMQ_SETTINGS, LinearAero
 from iadsim.aero.newtonian import alpha_grid_deg, coefficient_table
-from iadsim.aero.paper_geometry import BODIES, GEOMETRY_PRESETS, paper_geometry
 from iadsim.aero.tabulated import TabulatedAero, read_aero_table_csv
 from iadsim.errors import InputError
+from iadsim.presets.paper_geometry import BODIES, GEOMETRY_PRESETS, paper_geometry
 
 MODELS = ("paper", "linear", "newtonian", "table")
 LINEAR_KEYS = ("ca_max", "cn_alpha_per_rad", "cm_alpha_per_rad", "cmq_per_rad")
