@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import ussa1976
+import xarray as xr
 
 from iadsim import checks, constants
 from iadsim.errors import InputError
@@ -291,8 +293,6 @@ def _read_csv_profile(path: Path) -> dict:
 
 
 def _read_netcdf_profile(path: Path) -> dict:
-    import xarray as xr
-
     try:
         with xr.open_dataset(path) as dataset:
             names = [n for n in PROFILE_COLUMNS + PROFILE_OPTIONAL if n in dataset.variables]
@@ -308,8 +308,6 @@ def us1976() -> TabulatedAtmosphere:
     equations).  Below 86 km the speed of sound is the standard's sqrt(gamma R* T_M / M0);
     above, where the standard gives none, sqrt(gamma p / rho) of the model's own p and rho
     (the two agree below 86 km, where M = M0)."""
-    import ussa1976
-
     altitude = np.arange(constants.US1976_MIN_ALTITUDE_M,
                          constants.US1976_MAX_ALTITUDE_M + constants.US1976_STEP_M / 2,
                          constants.US1976_STEP_M)

@@ -1,7 +1,9 @@
 """Small validators used at construction time.  They raise :class:`InputError`."""
 
+import csv
 import math
 from numbers import Real
+from pathlib import Path
 
 from iadsim.errors import InputError
 
@@ -55,9 +57,6 @@ def known_keys(table: object, allowed: tuple[str, ...], prefix: str) -> None:
 def csv_header_and_rows(path, columns_hint: str):
     """Header cells and numbered data lines of a CSV text file; ``#`` lines and blank lines
     are skipped.  Returns ``(header_line_number, header_cells, [(number, line), ...])``."""
-    import csv
-    from pathlib import Path
-
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

@@ -6,6 +6,7 @@ status); readers that skip ``#`` lines (numpy, pandas ``comment="#"``) see a pla
 
 import csv
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -119,8 +120,6 @@ def read_trajectory(path: Path | str) -> xr.Dataset:
 
 def recorded_config(path: Path | str) -> dict:
     """The config tables recorded in an iadsim output file (to rerun it)."""
-    import tomllib
-
     text = read_trajectory(path).attrs.get("config_toml", "")
     if not text:
         raise InputError(str(path), "carry an iadsim config (config_toml attribute)", "none")

@@ -21,8 +21,10 @@ import copy
 import dataclasses
 import difflib
 
-from iadsim import presets
+from iadsim import config, presets
+from iadsim.config.aero import aero_to_table, geometry_from_table, geometry_to_table
 from iadsim.errors import InputError
+from iadsim.solver_options import SolverOptions
 
 INTERFACE_PATHS = ("interface.kappa_hat", "interface.eta_hat", "interface.kappa_nm_per_rad",
                    "interface.eta_nms_per_rad")
@@ -40,8 +42,6 @@ def _fields(obj, skip=()) -> dict:
 def vehicle_preset_tables(name: str) -> dict:
     """The bodies of a vehicle preset as explicit tables (aero with the stable C_mQ, which
     the vehicle's ``cmq`` setting acts on when loaded)."""
-    from iadsim.config.aero import aero_to_table
-
     vehicle = presets.paper_vehicle("stable") if name == "paper" else None
     if vehicle is None:
         raise InputError("vehicle.preset", f"be one of {', '.join(presets.VEHICLES)}", name)
@@ -52,11 +52,9 @@ def vehicle_preset_tables(name: str) -> dict:
 
 def environment_preset_tables(name: str) -> dict:
     """An environment preset as an explicit table."""
-    from iadsim.config import atmosphere_kind
-
     environment = presets.environment(name)
     held = environment.atmosphere
-    kind = atmosphere_kind(held)
+    kind = config.atmosphere_kind(held)
     table = {"atmosphere": kind}
     if kind in ("constant", "exponential"):
         table.update(_fields(held, skip=("temperature",)))
@@ -71,9 +69,7 @@ def case_preset_tables(name: str) -> dict:
 
 def merge(base: dict, overlay: dict) -> dict:
     """Deep merge of TOML tables, ``overlay`` wins (as :func:`iadsim.config.merge`)."""
-    from iadsim.config import merge as config_merge
-
-    return config_merge(base, overlay)
+    return config.merge(base, overlay)
 
 
 def explicit_tables(tables: dict) -> dict:
@@ -124,8 +120,6 @@ def _explicit_aero(aero: dict, body: str) -> dict:
     if not isinstance(aero, dict) or aero.get("model") != "newtonian" \
             or "geometry" not in aero:
         return copy.deepcopy(aero)
-    from iadsim.config.aero import geometry_from_table, geometry_to_table
-
     geometry = aero["geometry"]
     if isinstance(geometry, str) or (isinstance(geometry, dict) and "preset" in geometry):
         preset = geometry if isinstance(geometry, str) else geometry["preset"]
@@ -212,3 +206,17 @@ def apply(explicit: dict, values: dict) -> dict:
 
 __all__ = ["CATEGORICAL", "DIMENSIONAL_PATHS", "HAT_PATHS", "INTERFACE_PATHS", "apply",
            "catalogue", "check_path", "explicit_tables", "leaves", "overlay"]
+
+
+def preset_tables(case_name: str = "free-flight", kappa_hat: float = 3.0,
+                  eta_hat: float = 2.0, cmq: str = "neutral") -> dict:
+    """A complete, explicit config (every physical value written out) for the paper setup:
+    the presets expanded by :func:`explicit_tables` (aero tables carry Table
+    2's stable C_mQ; the ``cmq`` setting applies it on load)."""
+    tables = explicit_tables({"case": {"preset": case_name},
+                                    "vehicle": {"preset": "paper", "cmq": cmq}})
+    solver = SolverOptions()
+    return {"vehicle": tables["vehicle"],
+            "interface": {"kappa_hat": kappa_hat, "eta_hat": eta_hat},
+            "environment": tables["environment"], "case": tables["case"],
+            "solver": {f.name: getattr(solver, f.name) for f in dataclasses.fields(solver)}}

@@ -8,11 +8,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from iadsim import config
+from iadsim import config, paths
 from iadsim.cli import main
 from iadsim.errors import InputError
 
-VALID = config.preset_tables("free-flight", 3.0, 2.0, "neutral")
+VALID = paths.preset_tables("free-flight", 3.0, 2.0, "neutral")
 
 # Fields that must be > 0 (a zero or negative value is non-physical).
 POSITIVE = {

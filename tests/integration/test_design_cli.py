@@ -121,9 +121,9 @@ def test_config_without_interface(capsys, tmp_path):
     still fails for simulate, where it must be given)."""
     import tomli_w
 
-    from iadsim import config
+    from iadsim import paths
 
-    tables = config.preset_tables("constant-velocity", 1.0, 1.0, "neutral")
+    tables = paths.preset_tables("constant-velocity", 1.0, 1.0, "neutral")
     with_interface = tmp_path / "full.toml"
     with_interface.write_text(tomli_w.dumps(tables))
     del tables["interface"]

@@ -17,8 +17,6 @@ from iadsim.sweep import Axis, SweepSpec, run_sweep
 
 KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
 
-pytest.importorskip("distributed")
-
 #: Four soft cases (milliseconds each) and three very stiff ones (~1 s each), which keep
 #: the workers busy when the kill comes.
 KAPPA_HATS = (0.1, 1.0, 10.0, 100.0, 1e8, 2e8, 4e8)

@@ -9,8 +9,6 @@ import pytest
 from iadsim.cli import main
 from iadsim.sweep import dataset as sweep_dataset
 
-pytest.importorskip("iadsim.backends.jax_backend")
-
 #: A 4 x 3 constant-velocity sweep, 2 s per case, one explorer map, one compiled solver.
 SWEEP = ["sweep", "--case", "constant-velocity", "--kappa-hat", "0.01:10:4",
          "--eta-hat", "0.1:3:3", "--log", "--set", "case.duration_s=2", "--solver", "tsit5",

@@ -4,12 +4,9 @@ claims are undetermined, say why, and ``iadsim reproduce`` exits 1 naming them."
 import json
 
 import numpy as np
-import pytest
 
 from iadsim.cli import main
 from iadsim.sweep import dataset as sweep_dataset
-
-pytest.importorskip("iadsim.backends.jax_backend")
 
 #: Ten steps per output segment: no case of the paper's maps gets through its first one.
 FAILING = ["--solver-option", "max_steps=10"]

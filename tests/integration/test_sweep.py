@@ -16,8 +16,6 @@ from iadsim.sweep.store import ChunkStore
 
 KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
 
-pytest.importorskip("iadsim.backends.jax_backend")
-
 
 def small_spec(**changes):
     """3 x 3 constant-velocity cases, 1 s long, all soft: 5 chunks of 2."""

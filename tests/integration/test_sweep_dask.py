@@ -10,9 +10,6 @@ from iadsim.sweep.spec import Axis, SweepSpec
 
 KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
 
-pytest.importorskip("iadsim.backends.jax_backend")
-distributed = pytest.importorskip("distributed")
-
 
 def spec():
     return SweepSpec.of_preset("constant-velocity",

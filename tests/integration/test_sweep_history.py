@@ -12,8 +12,6 @@ from iadsim.sweep import history
 from iadsim.sweep.run import run_sweep
 from iadsim.sweep.spec import Axis, SweepSpec
 
-pytest.importorskip("iadsim.backends.jax_backend")
-
 #: Agreement of the batched and SciPy paths on the paper's map (test_jax_vs_scipy.py).
 PATHS_AGREE_DEG = 2e-3
 

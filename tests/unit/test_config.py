@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from iadsim import config, nondim, presets
+from iadsim import config, nondim, paths, presets
 from iadsim.errors import InputError
 
 
@@ -56,7 +56,7 @@ def test_dimensional_interface_matches_hats(tmp_path):
 
 
 def test_preset_tables_round_trip_through_the_loader():
-    tables = config.preset_tables("constant-velocity", 10.0, 0.5, "unstable")
+    tables = paths.preset_tables("constant-velocity", 10.0, 0.5, "unstable")
     run = config.from_dict(tables)
     scenario = presets.paper_scenario("constant-velocity", 10.0, 0.5, "unstable")
     assert run.case == scenario.case

@@ -1,9 +1,9 @@
 """How one output segment's diffrax result code is read (iadsim.backends.jax_backend)."""
 
+import diffrax
 import pytest
 
-jax_backend = pytest.importorskip("iadsim.backends.jax_backend")
-diffrax = pytest.importorskip("diffrax")
+from iadsim.backends import jax_backend
 
 RESULTS = diffrax.RESULTS
 T1 = 0.32

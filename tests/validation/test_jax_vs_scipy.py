@@ -15,12 +15,11 @@ from iadsim import presets, simulate
 from iadsim.analysis.fit import fit_decay
 from iadsim.analysis.modes import linear_modes
 from iadsim.backends import TERMINATIONS, BackendOptions
+from iadsim.backends import jax_backend as jb
 from iadsim.sweep.run import build_batch, linear_map
 from iadsim.sweep.spec import Axis, SweepSpec
 
 KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
-
-jb = pytest.importorskip("iadsim.backends.jax_backend")
 
 #: Issue targets: largest |delta alpha| and |delta B| between the two paths.
 ALPHA_TOLERANCE_DEG = 0.01

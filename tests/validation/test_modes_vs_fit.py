@@ -110,7 +110,8 @@ def test_spectrum_matches_jax_forward_mode(kappa_hat, eta_hat):
     # Exact derivatives of the same EquationsOfMotion (xp = jax.numpy) in the raw 8-state
     # coordinates.  At a trim the spectrum does not depend on the coordinates: it is the
     # reduced one plus three zeros (common pitch, altitude, downrange are ignorable here).
-    jax = pytest.importorskip("jax")
+    import jax
+
     jax.config.update("jax_enable_x64", True)
     import jax.numpy as jnp
 

@@ -5,6 +5,8 @@ is imported; this package module does not, so the sweep spec and the command lin
 quick to import.  The backend's options are :mod:`iadsim.solver_options`' (re-exported).
 """
 
+import os
+
 from iadsim.solver_options import (
     EXPLICIT,
     IMPLICIT,
@@ -12,6 +14,11 @@ from iadsim.solver_options import (
     BackendOptions,
     output_times,
 )
+
+# Equinox's runtime checks as NaN, not host callbacks: the backend's programs stay
+# exportable and cacheable (:mod:`iadsim.backends.program_cache`).  Equinox reads this when
+# it is imported (by diffrax), so it is set here, before any module of this package loads.
+os.environ.setdefault("EQX_ON_ERROR", "nan")
 
 #: Termination codes, in the vocabulary of :class:`iadsim.Trajectory`.
 #: "altitude-range": the case left its atmosphere's valid altitudes (a failure).

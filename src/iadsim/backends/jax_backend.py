@@ -28,16 +28,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from dataclasses import dataclass
 from functools import lru_cache, partial
 from typing import ClassVar
 
-# Equinox's runtime checks as NaN, not host callbacks: programs stay exportable and
-# cacheable (iadsim.backends.program_cache).  Read when equinox is imported (by diffrax).
-os.environ.setdefault("EQX_ON_ERROR", "nan")
-
-import jax  # noqa: E402
+import jax
 
 jax.config.update("jax_enable_x64", True)
 
@@ -46,6 +41,7 @@ import jax.numpy as jnp  # noqa: E402
 import lineax as lx  # noqa: E402
 import numpy as np  # noqa: E402
 import optimistix as optx  # noqa: E402
+from optimistix._solver.bisection import _BisectionState  # noqa: E402
 
 from iadsim import checks  # noqa: E402
 from iadsim.backends import (  # noqa: E402
@@ -56,7 +52,7 @@ from iadsim.backends import (  # noqa: E402
     TERMINATIONS,
     BackendOptions,
     output_times,
-    program_cache,  # noqa: E402
+    program_cache,
 )
 from iadsim.constants import DEG  # noqa: E402
 from iadsim.dynamics import EquationsOfMotion, flow_at_c  # noqa: E402
@@ -501,8 +497,6 @@ class _BracketBisection(optx.Bisection):
     """
 
     def init(self, fn, y, args, options, f_struct, aux_struct, tags):
-        from optimistix._solver.bisection import _BisectionState
-
         lower = jnp.asarray(options["lower"], f_struct.dtype)
         upper = jnp.asarray(options["upper"], f_struct.dtype)
         lower_val, _ = fn(lower, args)

@@ -10,15 +10,15 @@ later process deserialises it instead of tracing.  JAX's persistent compilation 
 folder) then turns the XLA compilation of the deserialised module into a cache hit.
 
 Both need programs without host callbacks: equinox's runtime checks (``eqx.error_if``,
-used inside diffrax) are host callbacks unless ``EQX_ON_ERROR=nan``, which the backend sets
-before importing diffrax (a failed check then yields NaN, which the backend reports as a
-failed case; with ``throw=False`` diffrax raises nothing anyway).  A program that still
-cannot be exported is compiled in-process as before.
+used inside diffrax) are host callbacks unless ``EQX_ON_ERROR=nan``, which
+:mod:`iadsim.backends` sets before anything imports diffrax (a failed check then yields
+NaN, which the backend reports as a failed case; with ``throw=False`` diffrax raises
+nothing anyway).  A program that still cannot be exported is compiled in-process as before.
 
 The folder is ``$IADSIM_CACHE_DIR`` or ``~/.cache/iadsim``; ``IADSIM_CACHE_DIR=off`` turns
 both caches off.  Entries are written atomically (temporary file, then ``os.replace``), so
-two workers exporting the same program at once leave one whole entry.  Importing this
-module does not import JAX; :func:`enable` (called by the backend) configures it.
+two workers exporting the same program at once leave one whole entry.  :func:`enable`
+(called by the backend) configures JAX's cache.
 """
 
 from __future__ import annotations
@@ -27,7 +27,13 @@ import functools
 import hashlib
 import os
 import tempfile
+from importlib.metadata import version
 from pathlib import Path
+
+import jax
+from jax import export
+
+from iadsim import __version__
 
 #: Environment variable naming the cache folder ("off": no cache).
 ENVIRONMENT_VARIABLE = "IADSIM_CACHE_DIR"
@@ -43,8 +49,6 @@ def directory() -> Path | None:
 
 def enable() -> None:
     """Point JAX's persistent compilation cache at the folder (every program, any size)."""
-    import jax
-
     folder = directory()
     if folder is None:
         return
@@ -69,12 +73,7 @@ def source_digest() -> str:
 def key(*parts) -> str:
     """A file name from the reprs of ``parts``, the versions and the package source that
     shape a program."""
-    import diffrax
-    import jax
-
-    from iadsim import __version__
-
-    text = repr((__version__, source_digest(), jax.__version__, diffrax.__version__, *parts))
+    text = repr((__version__, source_digest(), jax.__version__, version("diffrax"), *parts))
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
@@ -97,9 +96,6 @@ def exported(name: str, function, specs, *settings):
     A callable with ``function``'s signature: the deserialised program, or
     ``jax.jit(function)`` when the cache is off or the program cannot be exported.
     """
-    import jax
-    from jax import export
-
     folder = directory()
     if folder is None:
         return jax.jit(function)

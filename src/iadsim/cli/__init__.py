@@ -1,25 +1,34 @@
 """The ``iadsim`` command line.  Each sub-command lives in its own module with
-``register(subparsers)``; a command only parses, calls the library and writes."""
+``register(subparsers)``; a command only parses, calls the library and writes.
+
+Start-up: the command modules import at the top what parsing and the light commands need.
+The library parts that import JAX (:mod:`iadsim.sweep.run`, :mod:`iadsim.reproduce`) or
+draw with matplotlib (:mod:`iadsim.design.figures`, :mod:`iadsim.explorer`) are imported in
+the handlers that run them -- ``sweep``, ``rerun``, ``reproduce``, ``report``, ``design
+--figure`` -- so that ``iadsim --help``, ``simulate`` or ``presets`` do not pay those imports
+(JAX about 3 s, matplotlib about 1 s on this machine).
+"""
 
 import argparse
-import importlib
 import sys
 
 from iadsim import __version__
+from iadsim.cli import (
+    aero_cmd,
+    analysis_cmd,
+    design_cmd,
+    presets_cmd,
+    report_cmd,
+    reproduce_cmd,
+    rerun_cmd,
+    simulate_cmd,
+    sweep_cmd,
+)
 from iadsim.errors import IadsimError
 
 #: Sub-command modules, in the order ``iadsim --help`` lists them.
-COMMAND_MODULES = (
-    "iadsim.cli.simulate_cmd",
-    "iadsim.cli.presets_cmd",
-    "iadsim.cli.aero_cmd",
-    "iadsim.cli.analysis_cmd",
-    "iadsim.cli.sweep_cmd",
-    "iadsim.cli.rerun_cmd",
-    "iadsim.cli.reproduce_cmd",
-    "iadsim.cli.design_cmd",
-    "iadsim.cli.report_cmd",
-)
+COMMAND_MODULES = (simulate_cmd, presets_cmd, aero_cmd, analysis_cmd, sweep_cmd, rerun_cmd,
+                   reproduce_cmd, design_cmd, report_cmd)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -33,13 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "flexibly attached inflatable aerodynamic decelerator (planar, 4 DOF).")
     parser.add_argument("--version", action="version", version=f"iadsim {__version__}")
     commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as missing:
-            if missing.name == name:
-                continue  # not built yet
-            raise
+    for module in COMMAND_MODULES:
         module.register(commands)
     return parser
 

@@ -24,8 +24,10 @@ from iadsim.design.references import (
     least_stable,
     trim_reference,
 )
+from iadsim.design.sensitivities import boundary_sensitivities
 from iadsim.design.spectrum import Margin
 from iadsim.errors import InputError
+from iadsim.sweep.dataset import read
 
 FORMATS = ("text", "json", "csv")
 #: Interface flown by a free flight when neither the config nor the flags give one.
@@ -180,8 +182,6 @@ def run_boundary(args) -> int:
     settings = ContinuationSettings(max_step=args.max_step)
     dataset = None
     if args.map is not None:
-        from iadsim.sweep.dataset import read
-
         if args.figure is None:
             raise InputError("--map", "come with --figure PNG (the map is drawn under the "
                              "boundaries)", str(args.map))
@@ -193,8 +193,10 @@ def run_boundary(args) -> int:
     document = output.boundary_document(boundaries, time.perf_counter() - started)
     document["message"] += _note(placeholder, run)
     if args.figure is not None:
-        output.save_figure(args.figure, [b for b, _ in boundaries], dataset,
-                           document["message"][:110])
+        from iadsim.design import figures  # matplotlib: see iadsim.cli
+
+        figures.save_figure(args.figure, [b for b, _ in boundaries], dataset,
+                            document["message"][:110])
     if args.format == "json":
         _write(args, output.to_json(document))
     elif args.format == "csv":
@@ -231,8 +233,6 @@ def run_best_damping(args) -> int:
 
 
 def run_sensitivities(args) -> int:
-    from iadsim.design.sensitivities import boundary_sensitivities
-
     eta_hat = _query_value(args, "eta_hat", default=1.0)
     margin, box = _margin(args), _box(args)
     run, placeholder = design_config(args)

@@ -1,6 +1,8 @@
 """``iadsim presets``: list the built-in presets, or print one as a TOML config."""
 
-from iadsim import config, presets
+import tomli_w
+
+from iadsim import config, paths, presets
 from iadsim.aero.linear import CMQ_SETTINGS
 
 DESCRIPTIONS = {
@@ -32,10 +34,8 @@ def register(commands) -> None:
 
 def run(args) -> int:
     if args.toml:
-        tables = config.preset_tables(args.case, args.kappa_hat, args.eta_hat, args.cmq)
+        tables = paths.preset_tables(args.case, args.kappa_hat, args.eta_hat, args.cmq)
         config.from_dict(tables)  # what we print must load
-        import tomli_w
-
         print(tomli_w.dumps(tables), end="")
         return 0
     for name, text in DESCRIPTIONS.items():

@@ -2,7 +2,10 @@
 
 from pathlib import Path
 
+import numpy as np
+
 from iadsim.errors import InputError
+from iadsim.sweep import dataset as sweep_dataset
 
 
 def register(commands) -> None:
@@ -18,7 +21,7 @@ def register(commands) -> None:
 
 
 def run(args) -> int:
-    from iadsim.explorer import write_dataset_report
+    from iadsim.explorer import write_dataset_report  # in the handler: see iadsim.cli
 
     if args.dataset.suffix != ".nc":
         raise InputError("dataset", "end in .nc (NetCDF)", str(args.dataset))
@@ -35,10 +38,7 @@ def run(args) -> int:
 def static_maps(dataset_path: Path, output: Path) -> list[Path]:
     """PNG maps (decay constant and regime, as the reproduction's Figs 6-7) of a sweep over
     exactly interface.kappa_hat x interface.eta_hat; nothing for other sweeps."""
-    import numpy as np
-
-    from iadsim.reproduce import figures
-    from iadsim.sweep import dataset as sweep_dataset
+    from iadsim.reproduce import figures  # imports JAX: see iadsim.cli
 
     dataset = sweep_dataset.read(dataset_path)
     rows, columns = "interface.eta_hat", "interface.kappa_hat"

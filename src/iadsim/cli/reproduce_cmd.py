@@ -1,6 +1,10 @@
 """``iadsim reproduce``: the paper's results, figures and report in one folder."""
 
+import dataclasses
 from pathlib import Path
+
+from iadsim.backends import BackendOptions
+from iadsim.errors import InputError
 
 
 def register(commands) -> None:
@@ -22,11 +26,6 @@ def register(commands) -> None:
 
 def solver_options(items: list[str]):
     """:class:`iadsim.backends.BackendOptions` from NAME=VALUE items (None when empty)."""
-    import dataclasses
-
-    from iadsim.backends import BackendOptions
-    from iadsim.errors import InputError
-
     if not items:
         return None
     fields = {f.name: f for f in dataclasses.fields(BackendOptions)}
@@ -47,7 +46,7 @@ def solver_options(items: list[str]):
 
 
 def run(args) -> int:
-    from iadsim.reproduce import reproduce
+    from iadsim.reproduce import reproduce  # imports JAX: see iadsim.cli
     from iadsim.reproduce.claims import failing
 
     result = reproduce(args.output, quick=args.quick, show_progress=not args.no_progress,

@@ -10,11 +10,17 @@ variable, coordinate and attribute against the recorded file, bit for bit (NaN w
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
+import numpy as np
+import xarray as xr
+
 from iadsim import __version__
 from iadsim.errors import InputError
+from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep.spec import from_json
 
 
 def register(commands) -> None:
@@ -35,12 +41,6 @@ def register(commands) -> None:
 
 def recorded_spec(path: Path):
     """The :class:`iadsim.sweep.SweepSpec` recorded in a sweep file, and its attributes."""
-    import json
-
-    import xarray as xr
-
-    from iadsim.sweep.spec import from_json
-
     try:
         with xr.open_dataset(path, engine="netcdf4") as recorded:  # attributes only
             attrs = dict(recorded.attrs)
@@ -66,8 +66,6 @@ def recorded_spec(path: Path):
 
 def differences(expected, actual) -> list[str]:
     """Names of the variables or attributes that differ (floats bit for bit, NaN == NaN)."""
-    import numpy as np
-
     out = [f"attribute {name}" for name in sorted(set(expected.attrs) | set(actual.attrs))
            if expected.attrs.get(name) != actual.attrs.get(name)]
     for name in sorted(set(expected.variables) | set(actual.variables)):
@@ -91,8 +89,7 @@ def differences(expected, actual) -> list[str]:
 
 
 def run(args) -> int:
-    from iadsim.sweep import dataset as sweep_dataset
-    from iadsim.sweep.run import run_sweep
+    from iadsim.sweep.run import run_sweep  # imports JAX: see iadsim.cli
 
     if args.output.suffix != ".nc":
         raise InputError("--output", "end in .nc (NetCDF)", str(args.output))

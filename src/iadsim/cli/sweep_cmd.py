@@ -11,10 +11,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from iadsim import presets
+from tqdm import tqdm
+
+from iadsim import config, paths, presets
 from iadsim.aero.linear import CMQ_SETTINGS
-from iadsim.backends import SOLVERS
+from iadsim.backends import SOLVERS, BackendOptions
 from iadsim.errors import InputError
+from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep import spec as sweep_spec
+from iadsim.sweep.store import default_directory
 
 LOG_CHOICES = ("both", "kappa-hat", "eta-hat")
 
@@ -78,10 +83,6 @@ def register(commands) -> None:
 
 def spec_from_args(args: argparse.Namespace):
     """The spec of a command line: the config file (if any) with the flags over it."""
-    from iadsim import config, paths
-    from iadsim.backends import BackendOptions
-    from iadsim.sweep import spec as sweep_spec
-
     tables = config.read_toml(args.spec) if args.spec is not None else {}
     run_tables, sweep_table = sweep_spec.split_tables(tables)
     if args.spec is not None:
@@ -158,8 +159,6 @@ class _Progress:
             self.last = done
             return
         if self.bar is None:
-            from tqdm import tqdm
-
             self.bar = tqdm(total=total, initial=done, unit="case", desc="sweep",
                             file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
             self.last = done
@@ -173,9 +172,7 @@ class _Progress:
 
 
 def run(args) -> int:
-    from iadsim.sweep import dataset as sweep_dataset
-    from iadsim.sweep.run import run_sweep
-    from iadsim.sweep.store import default_directory
+    from iadsim.sweep.run import run_sweep  # imports JAX: see iadsim.cli
 
     if args.output.suffix != ".nc":
         raise InputError("--output", "end in .nc (NetCDF)", str(args.output))

@@ -20,9 +20,10 @@ from pathlib import Path
 
 import tomli_w
 
-from iadsim import atmosphere, checks, presets
+from iadsim import atmosphere, checks, nondim, presets
 from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.case import Case, InitialState
+from iadsim.config.aero import aero_from_table
 from iadsim.environment import Environment
 from iadsim.errors import InputError
 from iadsim.solver_options import SolverOptions
@@ -124,8 +125,6 @@ def _aero(table: dict, body: str, base_dir: Path, cmq: str, base_model):
             raise InputError(f"vehicle.{body}.aero", "be given (no default without a preset)",
                              "missing")
         return base_model
-    from iadsim.config.aero import aero_from_table
-
     try:
         return aero_from_table(table, body, base_dir, cmq)
     except InputError as error:
@@ -250,8 +249,6 @@ def _interface(table: dict, vehicle: Vehicle, environment: Environment,
                          "eta_nms_per_rad", sorted(table) or "missing")
     values = {k: _typed(v, float, f"interface.{k}") for k, v in table.items()}
     q0, mach0 = presets.initial_flight_condition(environment, case)
-    from iadsim import nondim
-
     if all(hats):
         try:
             joint = nondim.interface_from_hats(vehicle, values["kappa_hat"], values["eta_hat"],
@@ -340,19 +337,3 @@ def load(path: Path | str, overlay: dict | None = None) -> RunConfig:
     """Read, merge ``overlay`` (e.g. CLI flags) over the file, and validate."""
     tables = read_toml(path)
     return from_dict(merge(tables, overlay or {}), Path(path).resolve().parent)
-
-
-def preset_tables(case_name: str = "free-flight", kappa_hat: float = 3.0,
-                  eta_hat: float = 2.0, cmq: str = "neutral") -> dict:
-    """A complete, explicit config (every physical value written out) for the paper setup:
-    the presets expanded by :func:`iadsim.paths.explicit_tables` (aero tables carry Table
-    2's stable C_mQ; the ``cmq`` setting applies it on load)."""
-    from iadsim import paths
-
-    tables = paths.explicit_tables({"case": {"preset": case_name},
-                                    "vehicle": {"preset": "paper", "cmq": cmq}})
-    solver = SolverOptions()
-    return {"vehicle": tables["vehicle"],
-            "interface": {"kappa_hat": kappa_hat, "eta_hat": eta_hat},
-            "environment": tables["environment"], "case": tables["case"],
-            "solver": {f.name: getattr(solver, f.name) for f in dataclasses.fields(solver)}}

@@ -1,8 +1,5 @@
-"""Design answers as JSON, CSV (units in the header) and text, and the boundary figure.
-
-Plotting functions take an ``ax`` and return it (no pyplot state); ``save_figure`` uses the
-Agg canvas directly.
-"""
+"""Design answers as JSON, CSV (units in the header) and text; the figures are
+:mod:`iadsim.design.figures`."""
 
 import csv
 import io
@@ -10,6 +7,8 @@ import json
 import math
 
 import numpy as np
+
+from iadsim.errors import InputError
 
 BOUNDARY_COLUMNS = (("reference", None), ("branch", None), ("kind", None),
                     ("kappa_hat", "1"), ("eta_hat", "1"), ("kappa_nm_per_rad", "N m/rad"),
@@ -135,64 +134,7 @@ def sensitivity_text(header: str, sensitivities) -> str:
     return "\n".join(lines)
 
 
-# ----------------------------------------------------------------------------- figure
-
-
-def _segments(branch):
-    """Runs of consecutive on-boundary points of a branch."""
-    run = []
-    for point in branch.points:
-        if point.on_boundary:
-            run.append(point)
-        elif run:
-            yield run
-            run = []
-    if run:
-        yield run
-
-
-def plot_boundaries(ax, boundaries, labels=True):
-    """Draw each boundary (dynamic solid, static dashed) in the (kappa_hat, eta_hat) plane."""
-    colours = {"dynamic": "black", "static": "tab:red"}
-    styles = {"dynamic": "-", "static": "--"}
-    seen = set()
-    for boundary in boundaries:
-        for branch in boundary.branches:
-            for run in _segments(branch):
-                key = (branch.kind, boundary.reference)
-                label = None
-                if labels and key not in seen:
-                    name = (boundary.margin.label if branch.kind == "dynamic"
-                            else "real root = 0")
-                    label = f"{branch.kind}: {name}" + (
-                        f" ({boundary.reference})" if len(boundaries) > 1 else "")
-                    seen.add(key)
-                ax.plot([p.kappa_hat for p in run], [p.eta_hat for p in run],
-                        styles[branch.kind], color=colours[branch.kind], lw=1.6, label=label)
-    box = boundaries[0].box
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlim(*box.kappa_hat)
-    ax.set_ylim(*box.eta_hat)
-    ax.set_xlabel(r"$\hat\kappa$")
-    ax.set_ylabel(r"$\hat\eta$")
-    if seen:
-        ax.legend(loc="best", fontsize=8)
-    return ax
-
-
-def plot_map(ax, kappa_hat, eta_hat, values, label: str):
-    """A sweep map (eta_hat rows x kappa_hat columns) of B, diverging about 0 on a
-    symmetric-log scale (linear within 0.01 1/s), so the sign change near B = 0 shows."""
-    from matplotlib.colors import SymLogNorm
-
-    finite = np.abs(values[np.isfinite(values)])
-    limit = max(float(np.percentile(finite, 98)) if finite.size else 1.0, 0.02)
-    norm = SymLogNorm(linthresh=0.01, vmin=-limit, vmax=limit)
-    mesh = ax.pcolormesh(kappa_hat, eta_hat, values, cmap="RdBu_r", norm=norm,
-                         shading="nearest")
-    ax.figure.colorbar(mesh, ax=ax, label=label)
-    return ax
+# ----------------------------------------------------------------------------- maps
 
 
 #: The dimensions of a sweep map over the hats (its axes' configuration paths).
@@ -207,26 +149,5 @@ def map_values(dataset):
                                 dtype=float)
             return (np.asarray(dataset[MAP_COLUMNS].values),
                     np.asarray(dataset[MAP_ROWS].values), values, name)
-    from iadsim.errors import InputError
-
     raise InputError("map", f"hold b_long_per_s or linear_decay_per_s over {MAP_ROWS}, "
                      f"{MAP_COLUMNS} (an iadsim sweep dataset)", sorted(dataset.data_vars))
-
-
-def save_figure(path, boundaries, dataset=None, title: str = ""):
-    """Write the boundaries (over the sweep map when ``dataset`` is given) to ``path``."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(7.0, 4.8))
-    FigureCanvasAgg(figure)
-    ax = figure.add_subplot(1, 1, 1)
-    if dataset is not None:
-        k, e, values, name = map_values(dataset)
-        plot_map(ax, k, e, values, f"{name} [1/s]")
-    plot_boundaries(ax, boundaries)
-    if title:
-        ax.set_title(title, fontsize=9)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    return path

@@ -16,6 +16,7 @@ from iadsim.analysis.modes import every_indices, trim_state
 from iadsim.design.affine import AffineJacobian, affine_jacobian
 from iadsim.design.spectrum import Margin, spectrum
 from iadsim.errors import InputError
+from iadsim.simulate import simulate
 
 #: Default spacing of frozen points along a flight [s].
 DEFAULT_EVERY_S = 1.0
@@ -39,8 +40,6 @@ def flight_references(vehicle, environment, case, solver=None, times_s=None,
     InputError
         When the simulation fails or a requested time lies outside the flight.
     """
-    from iadsim.simulate import simulate
-
     trajectory = simulate(vehicle, environment, case, solver)
     if not trajectory.ok or trajectory.time_s.size < 2:
         raise InputError("case", "fly (the simulation of the flight failed)",

@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 from iadsim.aero.linear import LinearAero
 from iadsim.design.affine import affine_jacobian
 from iadsim.design.queries import _newton_kappa
-from iadsim.design.spectrum import STATIC, spectrum
+from iadsim.design.spectrum import STATIC, log_gradient, spectrum
 from iadsim.errors import InputError
 
 #: name -> (unit, needs linear aerodynamics)
@@ -153,7 +153,6 @@ def boundary_sensitivities(vehicle, environment, case, reference_state, crossing
     eigenvalue = complex(crossing.decay_per_s, crossing.omega_rad_s)
     point = spectrum(base, k, e)
     index = point.nearest(eigenvalue, upper_half=not static)
-    from iadsim.design.spectrum import log_gradient
 
     d_log_k, _ = log_gradient(base, point, index)
     dg_dk = rule.excess_derivative(complex(point.values[index]), d_log_k) / (k * math.log(10))

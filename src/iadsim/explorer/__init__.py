@@ -12,6 +12,7 @@ import numpy as np
 
 from iadsim.explorer import page
 from iadsim.explorer.payload import map_payload, slices
+from iadsim.sweep.dataset import read
 
 #: The page ``iadsim report`` writes into DIR.
 REPORT_NAME = "report.html"
@@ -47,8 +48,6 @@ def dataset_page(dataset, title: str | None = None) -> str:
 
 def write_dataset_report(dataset_path: Path | str, directory: Path | str) -> Path:
     """Write ``DIR/report.html`` for the sweep in ``dataset_path``; returns its path."""
-    from iadsim.sweep.dataset import read
-
     directory = Path(directory)
     dataset = read(dataset_path)
     directory.mkdir(parents=True, exist_ok=True)

@@ -10,6 +10,10 @@ import html
 import json
 from importlib import resources
 
+from plotly.offline import get_plotlyjs
+
+from iadsim.plotting import REGIME_STYLE
+
 #: Style of the explorers (added to the page's own).
 CSS = """.explorer{margin:1em 0;padding:.5em;border:1px solid #ddd}
 .ex-row{display:flex;flex-wrap:wrap;gap:8px}.ex-map{width:600px;height:470px}
@@ -25,8 +29,6 @@ MASKED_COLOUR = "#d9d9d9"
 
 def plotly_script() -> str:
     """Plotly's JavaScript as an inline ``<script>`` (about 4.8 MB)."""
-    from plotly.offline import get_plotlyjs
-
     return f'<script type="text/javascript">{get_plotlyjs()}</script>'
 
 
@@ -36,8 +38,6 @@ def _json_script(element_id: str, value) -> str:
 
 
 def _config() -> dict:
-    from iadsim.plotting import REGIME_STYLE
-
     regimes = [[name, label, colour] for name, (label, colour) in REGIME_STYLE.items()]
     return {"regimes": regimes + [["unclassified", "not classified", "#ffffff"]],
             "masked": MASKED_COLOUR}

@@ -1,7 +1,7 @@
 """Named presets: the paper's vehicle, environments and cases.  Nothing here is a default
 that applies silently: each is chosen by name."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from iadsim import atmosphere, checks, constants, nondim
 from iadsim.aero.linear import LinearAero
@@ -131,8 +131,6 @@ class Scenario:
 def paper_scenario(case_name: str, kappa_hat: float, eta_hat: float, cmq: str = "neutral",
                    *, gravity: bool | None = None, rigid: bool = False) -> Scenario:
     """The paper's vehicle in one of its two cases at (kappa_hat, eta_hat)."""
-    from dataclasses import replace
-
     case_ = case(case_name)
     if gravity is not None:
         case_ = replace(case_, gravity=gravity)

@@ -9,6 +9,7 @@ import numpy as np
 from iadsim import io, presets, validation
 from iadsim.analysis import rigid_body
 from iadsim.analysis.regime import classify_regime, oscillation_peaks
+from iadsim.presets.paper_geometry import table2_comparison
 from iadsim.reproduce import figures
 from iadsim.reproduce.report import Section
 from iadsim.simulate import simulate
@@ -32,8 +33,6 @@ class NamedRun:
 
 
 def table2_section() -> Section:
-    from iadsim.presets.paper_geometry import table2_comparison
-
     comparison = table2_comparison()
     rows = []
     for body in ("aeroshell", "iad"):

@@ -4,10 +4,14 @@ on the fitted map, with its largest distance from the map's own sign change in c
 import math
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
+from iadsim import presets
 from iadsim.design.continuation import Box, trace_boundaries
-from iadsim.design.output import plot_boundaries, plot_map
+from iadsim.design.figures import plot_boundaries, plot_map
 from iadsim.design.references import trim_reference
+from iadsim.reproduce.report import Section
 
 
 def row_sign_changes(log_kappa: np.ndarray, values: np.ndarray, usable: np.ndarray) -> list:
@@ -60,12 +64,6 @@ def distance_in_cells(points, kappa_hat, eta_hat, values, usable) -> tuple[float
 def fig6_section(root, maps):
     """Section and figure (``design_fig06.png`` under ``root``) from the reproduction's
     :class:`iadsim.reproduce.claims.Maps`."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from iadsim import presets
-    from iadsim.reproduce.report import Section
-
     scenario = presets.paper_scenario("constant-velocity", 1.0, 1.0, "neutral")
     trim = trim_reference(scenario.vehicle, scenario.environment, scenario.case)
     k, e = np.asarray(maps.kappa_hat), np.asarray(maps.eta_hat)

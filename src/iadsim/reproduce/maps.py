@@ -8,10 +8,13 @@ import numpy as np
 from tqdm import tqdm
 
 from iadsim.analysis.fit import PAPER_R2_THRESHOLD
+from iadsim.explorer import map_payload
 from iadsim.explorer.page import explorer
 from iadsim.reproduce import figures
 from iadsim.reproduce.claims import Maps
 from iadsim.reproduce.report import Section
+from iadsim.sweep import Axis, SweepSpec, run_sweep
+from iadsim.sweep.distributed import make_runner
 
 #: The paper's map ranges (Figs 6-7): kappa_hat 1e-3 ... 1e3, eta_hat 0.05 ... 5.
 KAPPA_HAT_RANGE = (1e-3, 1e3)
@@ -44,8 +47,6 @@ ROWS, COLUMNS = "interface.eta_hat", "interface.kappa_hat"
 def sweep_spec(name: str, grid: Grid, solver=None):
     """The spec of sweep ``name``; ``solver``: :class:`iadsim.backends.BackendOptions`
     (default: the backend's defaults)."""
-    from iadsim.sweep import Axis, SweepSpec
-
     case, fixed = SWEEPS[name]
     axes = (Axis.log(ROWS, *ETA_HAT_RANGE, grid.n_eta),
             Axis.log(COLUMNS, *KAPPA_HAT_RANGE, grid.n_kappa))
@@ -62,9 +63,6 @@ def compute(root: Path, grid: Grid, show_progress: bool = True,
     1: this process), so each worker traces and compiles each program once for the whole
     reproduction, not once per map.  ``solver`` overrides the sweeps'
     :class:`iadsim.backends.BackendOptions`."""
-    from iadsim.sweep import run_sweep
-    from iadsim.sweep.distributed import make_runner
-
     out = {}
     runner = make_runner(workers)
     try:
@@ -126,8 +124,6 @@ TITLES = {
 
 def payloads(results: dict) -> dict:
     """name -> the interactive map data (:func:`iadsim.explorer.map_payload`) of each sweep."""
-    from iadsim.explorer import map_payload
-
     return {name: map_payload(results[name][0], TITLES[name]) for name in SWEEPS}
 
 

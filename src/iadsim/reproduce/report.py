@@ -7,6 +7,8 @@ import html
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from iadsim.explorer.page import CSS as EXPLORER_CSS
+
 
 @dataclass
 class Section:
@@ -71,8 +73,6 @@ def _figure(root: Path, path: str, caption: str) -> str:
 
 def to_html(title: str, sections: list[Section], root: Path, scripts: str = "") -> str:
     """The page; ``scripts`` (the explorers' payloads and code) go at the end of the body."""
-    from iadsim.explorer.page import CSS as EXPLORER_CSS
-
     out = ["<!DOCTYPE html>", "<html><head><meta charset='utf-8'>",
            f"<title>{html.escape(title)}</title><style>{CSS}{EXPLORER_CSS}</style></head>"
            "<body>", f"<h1>{html.escape(title)}</h1>"]

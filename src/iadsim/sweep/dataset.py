@@ -8,12 +8,14 @@ time is recorded, so an interrupted-and-resumed sweep gives an identical dataset
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
 import os
 import tempfile
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from iadsim import __version__
 from iadsim.sweep.spec import SweepSpec, parameter_attributes
@@ -100,8 +102,6 @@ def assemble(spec: SweepSpec, results: dict[str, np.ndarray], interface: dict,
     extra
         Further variables {name: (array of shape spec.shape + (k,), extra dim, attrs)}.
     """
-    import xarray as xr
-
     dims, shape = spec.dims, spec.shape
     data_vars = {}
     for name, (kind, units, long_name) in catalogue.items():
@@ -143,13 +143,10 @@ def _coordinate(axis) -> np.ndarray:
 
 
 def global_attributes(spec: SweepSpec, base_config: dict) -> dict:
-    import diffrax
-    import jax
-
+    jax, diffrax = (importlib.metadata.version(name) for name in ("jax", "diffrax"))
     return {
         "title": f"iadsim sweep, {spec.case_name} case",
-        "source": f"iadsim {__version__} (JAX {jax.__version__}, diffrax "
-                  f"{diffrax.__version__}, float64)",
+        "source": f"iadsim {__version__} (JAX {jax}, diffrax {diffrax}, float64)",
         "iadsim_version": __version__,
         "case": spec.case_name,
         "spec_hash": spec.content_hash(),
@@ -208,7 +205,5 @@ def write_csv(dataset, path: Path | str) -> Path:
 
 def read(path: Path | str):
     """Open a sweep dataset written by :func:`write_netcdf` (loaded into memory)."""
-    import xarray as xr
-
     with xr.open_dataset(path, engine="netcdf4") as dataset:
         return dataset.load()

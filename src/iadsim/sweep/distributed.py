@@ -10,6 +10,11 @@ the same inputs, so the results do not depend on the runner (tests/integration).
 - :class:`DaskRunner`: a ``dask.distributed`` client, to a scheduler address or to a
   ``LocalCluster`` of worker processes started here.
 
+``dask.distributed`` is imported by :class:`DaskRunner` only (a stated exception to
+importing at the top): the serial and process runners, and every process-pool worker that
+imports this module with the chunk function, never need its 0.9 s import or the
+configuration and logging it sets up on import.
+
 Worker processes get single-threaded XLA and BLAS (one core each): parallelism comes from
 the processes, and two processes each spreading over both cores only contend (a threaded
 BLAS made the fits five times slower on a loaded machine).
@@ -21,6 +26,8 @@ import gc
 import multiprocessing
 import os
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+from iadsim.errors import InputError
 
 #: XLA settings for a worker process: one intra-op thread.
 WORKER_XLA_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
@@ -204,8 +211,6 @@ def _connect(address: str):
     input error naming it (dask gives up after its connect timeout, 30 s by default)."""
     from distributed import Client
 
-    from iadsim.errors import InputError
-
     # Not the default client: one that fails to connect would leave dask configured for a
     # distributed scheduler with no client (``scheduler = "dask.distributed"``).
     try:
@@ -232,7 +237,5 @@ def make_runner(workers: int | None = None, scheduler: str | None = None,
         return DaskRunner(address=scheduler, workers=cluster_workers, client=client)
     workers = default_workers() if workers is None else workers
     if workers < 1:
-        from iadsim.errors import InputError
-
         raise InputError("workers", "be >= 1", workers)
     return SerialRunner() if workers == 1 else ProcessRunner(workers)

@@ -17,7 +17,7 @@
 3. **Store** each finished chunk atomically (:mod:`iadsim.sweep.store`).
 4. **Assemble** the :class:`xarray.Dataset` from all chunks (:mod:`iadsim.sweep.dataset`).
 
-JAX is imported only when something is computed.
+Importing this module imports JAX (the backend); :mod:`iadsim.sweep` and its spec do not.
 """
 
 from __future__ import annotations
@@ -31,11 +31,20 @@ from pathlib import Path
 
 import numpy as np
 
+from iadsim.analysis import modes as modes_module
+from iadsim.analysis.fast_fit import fit_many
+from iadsim.analysis.modes import linear_modes, matching_mode
+from iadsim.analysis.regime import classify_regime
 from iadsim.backends import STATUSES, TERMINATIONS
+from iadsim.backends import jax_backend as jb
+from iadsim.backends.jax_backend import Structure
+from iadsim.dynamics import flow_at_c
 from iadsim.errors import InputError
+from iadsim.simulate import equations_for
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep import history
+from iadsim.sweep.distributed import make_runner
 from iadsim.sweep.spec import SweepSpec, from_json
 from iadsim.sweep.store import ChunkStore, default_directory
 
@@ -77,8 +86,6 @@ class SweepSummary:
 
 
 def _structure(group):
-    from iadsim.backends.jax_backend import Structure
-
     case = group.case
     low, high = group.environment.atmosphere.altitude_range_m
     return Structure(duration_s=float(case.duration_s), has_mach_stop=case.stop_mach is not None,
@@ -94,9 +101,6 @@ def build_batch(spec: SweepSpec, indices):
     (batch, groups, where)
         ``where[i] = (group, position in group)`` of the i-th case.
     """
-    from iadsim.backends import jax_backend as jb
-    from iadsim.simulate import equations_for
-
     indices = np.asarray(indices, dtype=np.int64)
     found = sweep_cases.groups(spec, indices)
     structures = {_structure(group) for group in found}
@@ -122,8 +126,6 @@ def build_batch(spec: SweepSpec, indices):
 
 def plan_chunks(spec: SweepSpec) -> tuple[list[Chunk], np.ndarray]:
     """(chunks, spectral radius per case) for ``spec`` (see the module docstring)."""
-    from iadsim.backends import jax_backend as jb
-
     radius = np.empty(spec.size)
     for start in range(0, spec.size, PLAN_BLOCK):
         block = np.arange(start, min(start + PLAN_BLOCK, spec.size))
@@ -148,8 +150,6 @@ def plan_chunks(spec: SweepSpec) -> tuple[list[Chunk], np.ndarray]:
 
 
 def _final_mach(group, state) -> float:
-    from iadsim.dynamics import flow_at_c
-
     return float(flow_at_c(np.asarray(state), group.environment.atmosphere).mach)
 
 
@@ -157,8 +157,6 @@ def _chunk_fits(result, count: int) -> dict:
     """The eq-28 fit of every successful case of a chunk, by row: one call of
     :func:`iadsim.analysis.fast_fit.fit_many` (the reference fit, BLAS held to one thread:
     its bits do not depend on the process, so a chunk recomputed on resume is identical)."""
-    from iadsim.analysis.fast_fit import fit_many
-
     rows = [row for row in range(count) if STATUSES[int(result.status[row])] == "success"]
     return dict(zip(rows, fit_many(result.series(row) for row in rows), strict=True))
 
@@ -167,9 +165,6 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
                   fit) -> None:
     """Fit (given), regime and matching linear mode of one successful case, into
     ``out[row]``."""
-    from iadsim.analysis.modes import linear_modes, matching_mode
-    from iadsim.analysis.regime import classify_regime
-
     for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s", "r2"):
         out[name][row] = getattr(fit, name)
     out["fit_accepted"][row] = bool(fit.accepted)
@@ -215,8 +210,6 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
         ``case_index``, every variable of :data:`iadsim.sweep.dataset.RESULTS` and the
         decimated histories (:mod:`iadsim.sweep.history`, arrays (cases, samples)).
     """
-    from iadsim.backends import jax_backend as jb
-
     spec = from_json(spec_json)
     chunk = Chunk.from_dict(chunk)
     cases = np.asarray(chunk.cases, dtype=np.int64)
@@ -267,10 +260,6 @@ def linear_map(spec: SweepSpec) -> dict[str, np.ndarray]:
     eigenvalues are those of :func:`iadsim.analysis.modes.linear_modes`
     (:func:`iadsim.backends.jax_backend.modal_eigenvalues`).
     """
-    from iadsim.analysis import modes as modes_module
-    from iadsim.backends import jax_backend as jb
-    from iadsim.simulate import equations_for
-
     out = sweep_dataset.empty_results(spec.size, sweep_dataset.LINEAR_RESULTS)
     mode_values: list = [None] * spec.size
     for start in range(0, spec.size, PLAN_BLOCK):
@@ -385,8 +374,6 @@ def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
 def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_workers, client,
                 runner, progress, stop_after_chunks):
     """:func:`run_sweep` of a chunked (not linear-only) spec, its store held."""
-    from iadsim.sweep.distributed import make_runner
-
     chunks, radius = _resolve_plan(spec, store)
     results: dict[int, dict] = {}
     done = store.completed() if store else set()

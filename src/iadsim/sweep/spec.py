@@ -47,8 +47,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
-from iadsim import __version__, checks, config, paths
+from iadsim import __version__, checks, config, paths, presets
 from iadsim.backends import BackendOptions
 from iadsim.errors import InputError
 
@@ -268,8 +269,6 @@ class SweepSpec:
     def of_preset(cls, case: str, fixed: dict | None = None, **options) -> SweepSpec:
         """A spec on the paper vehicle in a paper case (and its environment), with
         ``fixed`` {path: value} set in the configuration."""
-        from iadsim import presets
-
         checks.one_of("case", case, presets.CASES)
         tables = {"case": {"preset": case}, "vehicle": {"preset": "paper"}}
         return cls(config=config.merge(tables, paths.overlay(fixed or {})), **options)
@@ -390,8 +389,6 @@ class SweepSpec:
         return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
 
     def to_toml(self) -> str:
-        import tomli_w
-
         return tomli_w.dumps(self.to_dict())
 
     def content_hash(self) -> str:

@@ -1,0 +1,83 @@
+"""The boundary figure of ``iadsim design``: boundaries over a sweep map.
+
+Plotting functions take an ``ax`` and return it (no pyplot state); :func:`save_figure` uses
+the Agg canvas directly.
+"""
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import SymLogNorm
+from matplotlib.figure import Figure
+
+from iadsim.design.output import map_values
+
+
+def _segments(branch):
+    """Runs of consecutive on-boundary points of a branch."""
+    run = []
+    for point in branch.points:
+        if point.on_boundary:
+            run.append(point)
+        elif run:
+            yield run
+            run = []
+    if run:
+        yield run
+
+
+def plot_boundaries(ax, boundaries, labels=True):
+    """Draw each boundary (dynamic solid, static dashed) in the (kappa_hat, eta_hat) plane."""
+    colours = {"dynamic": "black", "static": "tab:red"}
+    styles = {"dynamic": "-", "static": "--"}
+    seen = set()
+    for boundary in boundaries:
+        for branch in boundary.branches:
+            for run in _segments(branch):
+                key = (branch.kind, boundary.reference)
+                label = None
+                if labels and key not in seen:
+                    name = (boundary.margin.label if branch.kind == "dynamic"
+                            else "real root = 0")
+                    label = f"{branch.kind}: {name}" + (
+                        f" ({boundary.reference})" if len(boundaries) > 1 else "")
+                    seen.add(key)
+                ax.plot([p.kappa_hat for p in run], [p.eta_hat for p in run],
+                        styles[branch.kind], color=colours[branch.kind], lw=1.6, label=label)
+    box = boundaries[0].box
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(*box.kappa_hat)
+    ax.set_ylim(*box.eta_hat)
+    ax.set_xlabel(r"$\hat\kappa$")
+    ax.set_ylabel(r"$\hat\eta$")
+    if seen:
+        ax.legend(loc="best", fontsize=8)
+    return ax
+
+
+def plot_map(ax, kappa_hat, eta_hat, values, label: str):
+    """A sweep map (eta_hat rows x kappa_hat columns) of B, diverging about 0 on a
+    symmetric-log scale (linear within 0.01 1/s), so the sign change near B = 0 shows."""
+    finite = np.abs(values[np.isfinite(values)])
+    limit = max(float(np.percentile(finite, 98)) if finite.size else 1.0, 0.02)
+    norm = SymLogNorm(linthresh=0.01, vmin=-limit, vmax=limit)
+    mesh = ax.pcolormesh(kappa_hat, eta_hat, values, cmap="RdBu_r", norm=norm,
+                         shading="nearest")
+    ax.figure.colorbar(mesh, ax=ax, label=label)
+    return ax
+
+
+def save_figure(path, boundaries, dataset=None, title: str = ""):
+    """Write the boundaries (over the sweep map when ``dataset`` is given) to ``path``."""
+    figure = Figure(figsize=(7.0, 4.8))
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot(1, 1, 1)
+    if dataset is not None:
+        k, e, values, name = map_values(dataset)
+        plot_map(ax, k, e, values, f"{name} [1/s]")
+    plot_boundaries(ax, boundaries)
+    if title:
+        ax.set_title(title, fontsize=9)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    return path
