@@ -52,27 +52,45 @@ def relative_mode_inertia(vehicle: Vehicle) -> float:
     return float(1.0 / (e @ np.linalg.solve(mass_matrix(vehicle, 0.0), e)))
 
 
+def kappa_eta_from_hats(vehicle: Vehicle, kappa_hat, eta_hat, dynamic_pressure_pa: float,
+                        mach: float):
+    """(kappa [N m/rad], eta [N m s/rad]) of kappa_hat (eq 25) and eta_hat (eqs 26-27):
+    kappa = kappa_hat (-C_m,alpha,comb q0 (S + S') d'), eta = eta_hat 2 sqrt(kappa I_eff).
+    Scalars or arrays (element-wise); the caller validates them."""
+    kappa = kappa_hat * aerodynamic_stiffness(vehicle, dynamic_pressure_pa, mach)
+    return kappa, eta_hat * 2.0 * np.sqrt(kappa * effective_inertia(vehicle))
+
+
+def hats_from_kappa_eta(vehicle: Vehicle, kappa_nm_per_rad, eta_nms_per_rad,
+                        dynamic_pressure_pa: float, mach: float):
+    """(kappa_hat, eta_hat) of dimensional values, the inverse of
+    :func:`kappa_eta_from_hats`; eta_hat is inf where kappa = 0 < eta.  Scalars or arrays."""
+    kappa = np.asarray(kappa_nm_per_rad, dtype=float)
+    eta = np.asarray(eta_nms_per_rad, dtype=float)
+    kappa_hat = kappa / aerodynamic_stiffness(vehicle, dynamic_pressure_pa, mach)
+    critical = 2.0 * np.sqrt(kappa * effective_inertia(vehicle))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eta_hat = np.where(critical > 0, eta / np.where(critical > 0, critical, 1.0),
+                           np.where(eta == 0, 0.0, math.inf))
+    return kappa_hat, eta_hat
+
+
 def interface_from_hats(vehicle: Vehicle, kappa_hat: float, eta_hat: float,
                         dynamic_pressure_pa: float, mach: float) -> Interface:
     """Dimensional kappa, eta from kappa_hat (eq 25) and eta_hat (eqs 26-27)."""
     checks.non_negative("kappa_hat", kappa_hat)
     checks.non_negative("eta_hat", eta_hat)
-    kappa = kappa_hat * aerodynamic_stiffness(vehicle, dynamic_pressure_pa, mach)
-    eta = eta_hat * 2.0 * math.sqrt(kappa * effective_inertia(vehicle))
-    return Interface(kappa_nm_per_rad=kappa, eta_nms_per_rad=eta)
+    kappa, eta = kappa_eta_from_hats(vehicle, kappa_hat, eta_hat, dynamic_pressure_pa, mach)
+    return Interface(kappa_nm_per_rad=float(kappa), eta_nms_per_rad=float(eta))
 
 
 def hats_from_interface(vehicle: Vehicle, interface: Interface, dynamic_pressure_pa: float,
                         mach: float) -> tuple[float, float]:
     """(kappa_hat, eta_hat) of a dimensional interface; eta_hat is inf when kappa = 0 < eta."""
-    kappa_hat = interface.kappa_nm_per_rad / aerodynamic_stiffness(
-        vehicle, dynamic_pressure_pa, mach)
-    critical = 2.0 * math.sqrt(interface.kappa_nm_per_rad * effective_inertia(vehicle))
-    if critical == 0.0:
-        eta_hat = 0.0 if interface.eta_nms_per_rad == 0.0 else math.inf
-    else:
-        eta_hat = interface.eta_nms_per_rad / critical
-    return kappa_hat, eta_hat
+    kappa_hat, eta_hat = hats_from_kappa_eta(vehicle, interface.kappa_nm_per_rad,
+                                             interface.eta_nms_per_rad, dynamic_pressure_pa,
+                                             mach)
+    return float(kappa_hat), float(eta_hat)
 
 
 def relative_mode_damping_ratio(vehicle: Vehicle) -> float:

@@ -4,18 +4,16 @@
 failure is reported in the trajectory (status / reason), never as a silent NaN.
 """
 
-import math
-
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from iadsim import atmosphere
 from iadsim.case import Case, initial_state_vector
-from iadsim.constants import DEG
-from iadsim.dynamics import EquationsOfMotion, equations_for, flow_at_c
+from iadsim.dynamics import EquationsOfMotion, equations_for
 from iadsim.environment import Environment
 from iadsim.solver_options import METHODS, SolverOptions, output_times
-from iadsim.trajectory import Trajectory, derived_quantities
+from iadsim.stop_rules import StopRules
+from iadsim.trajectory import Trajectory, derived_quantities, past_last_sample
 from iadsim.vehicle import Vehicle
 
 __all__ = ["METHODS", "SolverOptions", "equations_for", "simulate"]
@@ -27,34 +25,46 @@ class _SolverAbort(Exception):
         self.reason = reason
 
 
-def _events(eom: EquationsOfMotion, case: Case):
-    events, names = [], []
-    low, high = eom.atmosphere.altitude_range_m
-    if math.isfinite(low) or math.isfinite(high):
-        def altitude_range(t, y):
-            return min(y[6] - low, high - y[6])
-        altitude_range.terminal, altitude_range.direction = True, -1
-        events.append(altitude_range)
-        names.append("altitude-range")
-    if case.stop_mach is not None:
-        def mach_floor(t, y):
-            return flow_at_c(y, eom.atmosphere).mach - case.stop_mach
-        mach_floor.terminal, mach_floor.direction = True, -1
-        events.append(mach_floor)
-        names.append("mach")
-    if case.max_abs_alpha_deg is not None:
-        limit = case.max_abs_alpha_deg * DEG
+def _guarded(eom: EquationsOfMotion, max_evaluations: int):
+    """``eom`` as a ``solve_ivp`` right-hand side that aborts the run (:class:`_SolverAbort`)
+    past ``max_evaluations`` calls or on a non-finite state or derivative; and its call
+    counter (a one-element list)."""
+    calls = [0]
 
-        def alpha_limit(t, y):
-            return abs(math.atan2(y[1], y[0])) - limit
+    def rhs(t, y):
+        calls[0] += 1
+        if calls[0] > max_evaluations:
+            raise _SolverAbort(f"max_steps: more than {max_evaluations} evaluations")
+        if not np.all(np.isfinite(y)):
+            raise _SolverAbort(f"non-finite state at t = {t:.6g} s")
+        dydt = eom(t, y)
+        if not np.all(np.isfinite(dydt)):
+            raise _SolverAbort(f"non-finite state derivative at t = {t:.6g} s")
+        return dydt
 
-        def alpha_iad_limit(t, y):
-            return abs(flow_at_c(y, eom.atmosphere).alpha_iad_rad) - limit
-        for event, name in ((alpha_limit, "alpha"), (alpha_iad_limit, "alpha_iad")):
-            event.terminal, event.direction = True, 1
-            events.append(event)
-            names.append(name)
-    return events, names
+    return rhs, calls
+
+
+def _ending(result, names, atmosphere) -> tuple[str, str, np.ndarray, np.ndarray]:
+    """(termination, message, times, states) of a ``solve_ivp`` result: the output grid plus
+    the stopping point of the event that fired (:mod:`iadsim.stop_rules`)."""
+    time, states = result.t, result.y
+    reason, message = "duration", result.message
+    if result.status == 1:
+        for name, t_event, y_event in zip(names, result.t_events, result.y_events, strict=True):
+            if len(t_event):
+                reason = name
+                if past_last_sample(time, t_event[0]):
+                    time = np.append(time, t_event[0])
+                    states = np.column_stack([states, y_event[0]])
+                break
+    elif result.status == -1:
+        reason = "solver-failure"
+    if reason == "altitude-range":
+        low, high = atmosphere.altitude_range_m
+        message = (f"left the atmosphere's valid range [{low:g}, {high:g}] m at "
+                   f"t = {time[-1]:.6g} s, altitude {states[6, -1]:.6g} m")
+    return reason, message, time, states
 
 
 def simulate(vehicle: Vehicle, environment: Environment, case: Case,
@@ -72,45 +82,20 @@ def simulate(vehicle: Vehicle, environment: Environment, case: Case,
     eom = equations_for(vehicle, environment, case)
     speed_of_sound = float(environment.atmosphere.speed_of_sound(case.initial.altitude_m))
     y0 = initial_state_vector(case.initial, speed_of_sound)
-    calls = [0]
-
-    def rhs(t, y):
-        calls[0] += 1
-        if calls[0] > solver.max_steps:
-            raise _SolverAbort(f"max_steps: more than {solver.max_steps} evaluations")
-        if not np.all(np.isfinite(y)):
-            raise _SolverAbort(f"non-finite state at t = {t:.6g} s")
-        dydt = eom(t, y)
-        if not np.all(np.isfinite(dydt)):
-            raise _SolverAbort(f"non-finite state derivative at t = {t:.6g} s")
-        return dydt
-
-    events, names = _events(eom, case)
-    t_eval = output_times(case.duration_s, solver.samples_per_s)
+    rhs, calls = _guarded(eom, solver.max_steps)
+    rules = StopRules.of(case, environment.atmosphere)
+    events = rules.scipy_events(environment.atmosphere, case)
     try:
         # An overflowing state (e.g. eta_hat = 1e300) ends the run through the finiteness
         # checks of ``rhs`` with one reason, not with a screenful of RuntimeWarnings.
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             result = solve_ivp(rhs, (0.0, case.duration_s), y0, method=solver.method,
-                               t_eval=t_eval, events=events or None, rtol=solver.rtol,
-                               atol=solver.atol, dense_output=False)
+                               t_eval=output_times(case.duration_s, solver.samples_per_s),
+                               events=events or None, rtol=solver.rtol, atol=solver.atol,
+                               dense_output=False)
     except _SolverAbort as abort:
         return Trajectory.failed(case.name, abort.reason, calls[0])
-    time, states = result.t, result.y
-    reason, message = "duration", result.message
-    if result.status == 1:
-        for name, t_event, y_event in zip(names, result.t_events, result.y_events, strict=True):
-            if len(t_event):
-                reason = name
-                time = np.append(time, t_event[0])
-                states = np.column_stack([states, y_event[0]])
-                break
-    elif result.status == -1:
-        reason = "solver-failure"
-    if reason == "altitude-range":
-        low, high = environment.atmosphere.altitude_range_m
-        message = (f"left the atmosphere's valid range [{low:g}, {high:g}] m at "
-                   f"t = {time[-1]:.6g} s, altitude {states[6, -1]:.6g} m")
+    reason, message, time, states = _ending(result, rules.names, environment.atmosphere)
     return Trajectory(
         case_name=case.name,
         time_s=time,

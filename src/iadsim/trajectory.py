@@ -1,6 +1,7 @@
 """The result of one simulation: a value holding time series, derived quantities and status."""
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,6 +31,22 @@ DERIVED = {
     "moment_thrust_cm_nm": ("N m", "moment of the virtual thrust about the aeroshell CM"),
     "moment_total_cm_nm": ("N m", "total moment about the aeroshell CM"),
 }
+
+
+class History(NamedTuple):
+    """The angle histories of one run -- what the analysis reads (the eq-28 fit, the regime)
+    and what a batched solve keeps per case: a view shared by :class:`Trajectory` and
+    :class:`iadsim.backends.jax_backend.BatchResult`."""
+
+    time_s: np.ndarray
+    alpha_deg: np.ndarray
+    delta_theta_deg: np.ndarray
+
+
+def past_last_sample(time_s, stop_time_s: float) -> bool:
+    """Whether a stopping point at ``stop_time_s`` comes after the last output sample (and is
+    appended to the series) rather than on it: the one rule of both integrators."""
+    return not len(time_s) or stop_time_s > time_s[-1] * (1 + 1e-12) + 1e-12
 
 
 def _moment_about_cm(r_x, r_z, force):
@@ -89,7 +106,7 @@ class Trajectory:
     status
         'success' or 'failed'.
     termination
-        'mach', 'alpha', 'alpha_iad', 'duration', or 'solver-failure'.
+        One of :data:`iadsim.stop_rules.TERMINATIONS`.
     message
         The solver's message or the failure reason.
     nfev, njev, nlu
@@ -116,6 +133,10 @@ class Trajectory:
     @property
     def ok(self) -> bool:
         return self.status == "success"
+
+    def history(self) -> History:
+        """The angle histories (grid samples plus the stopping point)."""
+        return History(self.time_s, self.derived["alpha_deg"], self.derived["delta_theta_deg"])
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time_s":

@@ -139,7 +139,7 @@ def constant_velocity_rows(settings: ValidationSettings) -> list[ValidationRow]:
     b_closed, omega_closed = constant_velocity_decay(coefficients, density, speed)
     trajectory = simulate(vehicle, environment, case, settings.solver)
     fit = fit_decay(trajectory.time_s, trajectory["alpha_deg"])
-    fitted_omega = fit.omega1_rad_s if fit.b1_per_s == fit.b_long_per_s else fit.omega2_rad_s
+    fitted_omega = fit.omega_long_rad_s
     duration, ratio, closed = _swing_ratio(trajectory, lambda t: math.exp(b_closed * t))
     return [
         _row("constant V, rho: decay constant B = -f1/2 [1/s] vs eq-28 fit", b_closed,

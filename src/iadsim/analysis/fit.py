@@ -116,6 +116,14 @@ class FitResult:
     offset_deg: float = 0.0
     rmse_deg: float = math.nan
 
+    @property
+    def omega_long_rad_s(self) -> float:
+        """The fitted frequency of the mode ``b_long_per_s`` belongs to (NaN if none)."""
+        for b, omega in ((self.b1_per_s, self.omega1_rad_s), (self.b2_per_s, self.omega2_rad_s)):
+            if b == self.b_long_per_s:
+                return omega
+        return math.nan
+
     def as_dict(self) -> dict:
         """JSON-ready dict (the CLI keys first); NaN becomes None."""
         values = asdict(self)

@@ -26,18 +26,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from iadsim import checks
+from iadsim import checks, modal_coordinates
 from iadsim.case import Case
 from iadsim.constants import DEG
 from iadsim.dynamics import equations_for
 from iadsim.environment import Environment
 from iadsim.errors import InputError
+from iadsim.modal_coordinates import COORDINATES, HINGE_COORDINATES
 from iadsim.trajectory import Trajectory
 from iadsim.vehicle import Vehicle
 
-#: Reduced coordinates in order; a subset is used (module docstring).
-COORDINATES = ("speed_m_s", "alpha_rad", "q_rad_s", "q_iad_rad_s", "delta_theta_rad",
-               "theta_rad", "altitude_m")
+#: Parts of an eigenvalue below this fraction of the largest |eigenvalue| (at least 1) are
+#: round-off and set to zero (the speed mode of the constant-velocity case is exactly
+#: neutral: the thrust holds any speed); a pair's member with Im < -ROUND_OFF x scale is
+#: its conjugate, dropped.  One threshold for the finite-difference and the AD Jacobians.
+ROUND_OFF = 1e-10
 
 MODE_KINDS = ("aeroshell-pitch", "relative", "heave", "speed", "path")
 
@@ -128,34 +131,6 @@ class Linearisation:
 # ----------------------------------------------------------------------------- Jacobian
 
 
-def _coordinates(y, rigid: bool) -> np.ndarray:
-    """Candidate coordinates of a full state (the order of :data:`COORDINATES`)."""
-    values = [math.hypot(y[0], y[1]), math.atan2(y[1], y[0]), y[2]]
-    if not rigid:
-        values += [y[3], y[4] - y[5]]
-    return np.array(values + [y[4], y[6]])
-
-
-def _state(z, y_ref, rigid: bool) -> np.ndarray:
-    """Full state from candidate coordinates (downrange kept at the reference)."""
-    speed, alpha, q_rate = z[0], z[1], z[2]
-    q_iad, delta_theta = (q_rate, 0.0) if rigid else (z[3], z[4])
-    theta, altitude = z[-2], z[-1]
-    return np.array([speed * math.cos(alpha), speed * math.sin(alpha), q_rate, q_iad, theta,
-                     theta - delta_theta, altitude, y_ref[7]])
-
-
-def _rates(y, dydt, rigid: bool) -> np.ndarray:
-    """Time derivatives of the candidate coordinates from the state and its derivative."""
-    u, w = y[0], y[1]
-    speed_sq = u * u + w * w
-    values = [(u * dydt[0] + w * dydt[1]) / math.sqrt(speed_sq),
-              (u * dydt[1] - w * dydt[0]) / speed_sq, dydt[2]]
-    if not rigid:
-        values += [dydt[3], dydt[4] - dydt[5]]
-    return np.array(values + [dydt[4], dydt[6]])
-
-
 def _scales(coordinates, speed_m_s: float, length_m: float) -> np.ndarray:
     """Natural size of each coordinate (finite-difference steps are RELATIVE_STEP of it)."""
     scale = {"speed_m_s": speed_m_s, "alpha_rad": 1.0, "q_rad_s": speed_m_s / length_m,
@@ -167,12 +142,10 @@ def _scales(coordinates, speed_m_s: float, length_m: float) -> np.ndarray:
 def linearise(eom, reference_state) -> Linearisation:
     """Central-difference Jacobian of ``eom`` at ``reference_state`` (8 components).
 
-    The coordinates are airspeed and angle of attack (not the body-axis u, w), the pitch
-    rates and angles, and altitude: at a trim any coordinates give the same eigenvalues,
-    but at a frozen point of a decelerating flight the body-axis w would carry the drag
-    deceleration into the pitch mode's decay (d(w/u)/dt differs from (dw/dt)/u by the
-    -du/dt term).  Starts from every candidate coordinate and drops the ignorable ones
-    (a zero column), repeating until none is left to drop.
+    The coordinates are :mod:`iadsim.modal_coordinates`' (airspeed and angle of attack,
+    not the body-axis u, w; the pitch rates and angles; altitude).  Starts from every
+    candidate coordinate and drops the ignorable ones (a zero column), repeating until none
+    is left to drop.
     """
     y_ref = np.asarray(reference_state, dtype=float)
     if y_ref.shape != (8,) or not np.all(np.isfinite(y_ref)):
@@ -183,13 +156,17 @@ def linearise(eom, reference_state) -> Linearisation:
         raise InputError("reference_state", "have a non-zero airspeed", speed)
     rigid = eom.vehicle.rigid
     candidates = tuple(name for name in COORDINATES
-                       if not (rigid and name in ("q_iad_rad_s", "delta_theta_rad")))
+                       if not (rigid and name in HINGE_COORDINATES))
     scales = _scales(candidates, speed, eom.vehicle.aeroshell.reference_length_m)
-    z_ref = _coordinates(y_ref, rigid)
+    index = [COORDINATES.index(name) for name in candidates]
+    z_all = modal_coordinates.from_state(y_ref)
+    z_ref = z_all[index]
 
     def rate(z):
-        y = _state(z, y_ref, rigid)
-        return _rates(y, eom(0.0, y), rigid)
+        full = z_all.copy()
+        full[index] = z
+        y = modal_coordinates.to_state(full, y_ref, rigid)
+        return modal_coordinates.rates(y, eom(0.0, y))[index]
 
     jacobian = np.empty((len(candidates), len(candidates)))
     for j, step in enumerate(RELATIVE_STEP * scales):
@@ -272,20 +249,26 @@ def classify_shape(eigenvalue: complex, vector: np.ndarray, coordinates, speed_m
     return kind, text, shape
 
 
+def mode_eigenvalues(values) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, eigenvalues) of the eigenvalues that are modes: conjugate pairs once (the
+    member with Im >= 0), parts below :data:`ROUND_OFF` of the scale set to zero."""
+    values = np.asarray(values, dtype=complex)
+    scale = max(float(np.max(np.abs(values))), 1.0)
+    index = np.flatnonzero(values.imag >= -ROUND_OFF * scale)
+    kept = values[index]
+    real = np.where(np.abs(kept.real) <= ROUND_OFF * scale, 0.0, kept.real)
+    imag = np.where(np.abs(kept.imag) <= ROUND_OFF * scale, 0.0, kept.imag)
+    return index, real + 1j * imag
+
+
 def modes_of(linearisation: Linearisation) -> list[Mode]:
     """Modes of a linearisation, conjugate pairs once, sorted by frequency then decay."""
     values, vectors = linearisation.eigen()
     y_ref = linearisation.reference_state
     speed = float(math.hypot(y_ref[0], y_ref[1]))
-    scale = max(float(np.max(np.abs(values))), 1.0)
     modes = []
-    for index, value in enumerate(values):
-        if value.imag < -1e-10 * scale:
-            continue
-        # Round-off: parts below 1e-10 of the largest eigenvalue are zero (the speed mode of
-        # the constant-velocity case is exactly neutral: the thrust holds any speed).
-        eigenvalue = complex(0.0 if abs(value.real) <= 1e-10 * scale else value.real,
-                             0.0 if abs(value.imag) <= 1e-10 * scale else value.imag)
+    for index, value in zip(*mode_eigenvalues(values), strict=True):
+        eigenvalue = complex(value)
         kind, text, shape = classify_shape(eigenvalue, vectors[:, index],
                                            linearisation.coordinates, speed)
         modes.append(Mode(eigenvalue=eigenvalue, decay_per_s=float(eigenvalue.real),
@@ -469,7 +452,7 @@ def compare_fit(fit, modes, *, relative_tolerance: float = B_RELATIVE_TOLERANCE,
     When they do not agree the reason says which test failed and the likely cause.
     """
     nan = math.nan
-    omega = _long_omega(fit)
+    omega = fit.omega_long_rad_s
     if not fit.accepted:
         return FitModeComparison(fit.b_long_per_s, omega, None, nan, nan, False,
                                  f"fit not accepted: {fit.reason}")
@@ -491,9 +474,3 @@ def compare_fit(fit, modes, *, relative_tolerance: float = B_RELATIVE_TOLERANCE,
     return FitModeComparison(fit.b_long_per_s, omega, mode, difference, relative,
                              reason == "", reason)
 
-
-def _long_omega(fit) -> float:
-    for b, omega in ((fit.b1_per_s, fit.omega1_rad_s), (fit.b2_per_s, fit.omega2_rad_s)):
-        if b == fit.b_long_per_s:
-            return omega
-    return math.nan

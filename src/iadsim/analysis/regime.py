@@ -33,12 +33,10 @@ import numpy as np
 
 from iadsim import checks
 from iadsim.errors import InputError
+from iadsim.stop_rules import ANGLE_STOPS, COMPLETED
 
 REGIMES = ("divergent", "stable", "dynamically-unstable")
 
-#: Terminations of a completed run (iadsim.trajectory.Trajectory.termination).
-TERMINATIONS = ("mach", "alpha", "alpha_iad", "duration")
-ANGLE_STOPS = ("alpha", "alpha_iad")
 
 #: Zero crossings needed for cycle windows (two separate cycles); fewer: quarter windows.
 MIN_CROSSINGS = 4
@@ -176,7 +174,7 @@ def classify_regime(time_s, alpha_deg, termination: str) -> RegimeResult:
     RegimeResult
         See the module docstring for the amplitude measure and the rules.
     """
-    checks.one_of("termination", termination, TERMINATIONS)
+    checks.one_of("termination", termination, COMPLETED)
     time, alpha = _arrays(time_s, alpha_deg)
     start, end, crossings = amplitude_windows(time, alpha)
     magnitude = np.abs(alpha)

@@ -14,17 +14,12 @@ from iadsim.solver_options import (
     BackendOptions,
     output_times,
 )
+from iadsim.stop_rules import STATUSES, TERMINATIONS
 
 # Equinox's runtime checks as NaN, not host callbacks: the backend's programs stay
 # exportable and cacheable (:mod:`iadsim.backends.program_cache`).  Equinox reads this when
 # it is imported (by diffrax), so it is set here, before any module of this package loads.
 os.environ.setdefault("EQX_ON_ERROR", "nan")
-
-#: Termination codes, in the vocabulary of :class:`iadsim.Trajectory`.
-#: "altitude-range": the case left its atmosphere's valid altitudes (a failure).
-TERMINATIONS = ("duration", "mach", "alpha", "alpha_iad", "solver-failure", "altitude-range")
-#: Status codes.
-STATUSES = ("success", "failed")
 
 __all__ = ["EXPLICIT", "IMPLICIT", "SOLVERS", "STATUSES", "TERMINATIONS", "BackendOptions",
            "output_times"]

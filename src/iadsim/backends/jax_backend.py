@@ -43,7 +43,7 @@ import numpy as np  # noqa: E402
 import optimistix as optx  # noqa: E402
 from optimistix._solver.bisection import _BisectionState  # noqa: E402
 
-from iadsim import checks  # noqa: E402
+from iadsim import checks, modal_coordinates  # noqa: E402
 from iadsim.backends import (  # noqa: E402
     EXPLICIT,
     IMPLICIT,
@@ -54,9 +54,12 @@ from iadsim.backends import (  # noqa: E402
     output_times,
     program_cache,
 )
+from iadsim.case import Case  # noqa: E402
 from iadsim.constants import DEG  # noqa: E402
-from iadsim.dynamics import EquationsOfMotion, flow_at_c  # noqa: E402
+from iadsim.dynamics import EquationsOfMotion  # noqa: E402
 from iadsim.errors import InputError  # noqa: E402
+from iadsim.stop_rules import StopRules  # noqa: E402
+from iadsim.trajectory import History, past_last_sample  # noqa: E402
 from iadsim.vehicle import Interface  # noqa: E402
 
 program_cache.enable()
@@ -185,6 +188,18 @@ class Structure:
     has_mach_stop: bool
     has_alpha_stop: bool
     has_altitude_range: bool = False
+
+    @classmethod
+    def of(cls, case: Case, atmosphere) -> Structure:
+        """The structure of ``case`` flown through ``atmosphere``."""
+        rules = StopRules.of(case, atmosphere)
+        return cls(duration_s=float(case.duration_s), has_mach_stop=rules.mach,
+                   has_alpha_stop=rules.alpha, has_altitude_range=rules.altitude_range)
+
+    @property
+    def stop_rules(self) -> StopRules:
+        return StopRules(mach=self.has_mach_stop, alpha=self.has_alpha_stop,
+                         altitude_range=self.has_altitude_range)
 
 
 @dataclass(frozen=True)
@@ -320,19 +335,27 @@ class BatchResult:
         time, alpha, _ = self.history(index)
         return time, alpha
 
-    def history(self, index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(time [s], alpha [deg], Delta theta [deg]) of one case, on the samples of
-        :meth:`series`."""
+    def history(self, index: int) -> History:
+        """The angle histories of one case, on the samples of :meth:`series` (the view
+        :meth:`iadsim.Trajectory.history` gives of a SciPy run)."""
         count = int(self.n_saved[index])
         time, alpha = self.time_s[:count], self.alpha_deg[index, :count]
         delta_theta = self.delta_theta_deg[index, :count]
         t_end = float(self.final_time_s[index])
-        if self.status[index] == 0 and count and t_end > time[-1] * (1 + 1e-12) + 1e-12:
+        if self.status[index] == 0 and count and past_last_sample(time, t_end):
             y = self.final_state[index]
             time = np.append(time, t_end)
             alpha = np.append(alpha, math.degrees(math.atan2(y[1], y[0])))
             delta_theta = np.append(delta_theta, math.degrees(y[4] - y[5]))
-        return time, alpha, delta_theta
+        return History(time, alpha, delta_theta)
+
+    def termination_name(self, index: int) -> str:
+        """The termination of one case (:data:`iadsim.stop_rules.TERMINATIONS`)."""
+        return TERMINATIONS[int(self.termination[index])]
+
+    def status_name(self, index: int) -> str:
+        """The status of one case (:data:`iadsim.stop_rules.STATUSES`)."""
+        return STATUSES[int(self.status[index])]
 
 
 # ----------------------------------------------------------------------------- the solve
@@ -434,27 +457,12 @@ def _solver(name: str, options: BackendOptions):
 
 
 def _stop_margins(y, args, structure: Structure):
-    """Stop rules as margins that cross zero upwards, in :data:`TERMINATIONS` order of
-    ``_stop_codes``: stop_mach - Mach, |alpha| - limit, |alpha'| - limit."""
-    margins = []
-    if structure.has_mach_stop:
-        margins.append(args[1] - flow_at_c(y, args[0].atmosphere, XP).mach)
-    if structure.has_alpha_stop:
-        margins.append(jnp.abs(jnp.arctan2(y[1], y[0])) - args[2])
-        margins.append(jnp.abs(flow_at_c(y, args[0].atmosphere, XP).alpha_iad_rad) - args[2])
-    if structure.has_altitude_range:
-        low, high = args[0].atmosphere.altitude_bounds()
-        margins.append(jnp.maximum(low - y[6], y[6] - high))
-    return jnp.stack(margins)
+    """The margins of :mod:`iadsim.stop_rules` (args: eom, stop_mach, alpha_limit, ...)."""
+    return jnp.stack(structure.stop_rules.margins(y, args[0].atmosphere, args[1], args[2], XP))
 
 
 def _stop_codes(structure: Structure) -> list[int]:
-    codes = [TERMINATIONS.index("mach")] if structure.has_mach_stop else []
-    if structure.has_alpha_stop:
-        codes += [TERMINATIONS.index("alpha"), TERMINATIONS.index("alpha_iad")]
-    if structure.has_altitude_range:
-        codes.append(TERMINATIONS.index("altitude-range"))
-    return codes
+    return list(structure.stop_rules.codes)
 
 
 def _save_angles(t, y, args):
@@ -744,39 +752,18 @@ def spectral_radius(batch: Batch) -> np.ndarray:
     return np.max(np.abs(values), axis=1)
 
 
-#: The coordinates of :mod:`iadsim.analysis.modes` (its ``COORDINATES``), in order.
-MODAL_COORDINATES = ("speed_m_s", "alpha_rad", "q_rad_s", "q_iad_rad_s", "delta_theta_rad",
-                     "theta_rad", "altitude_m")
-
-
-def _modal_state(z, y_ref, rigid: bool):
-    """Full state from the modal coordinates (downrange kept at the reference)."""
-    speed, alpha, q_rate, q_iad, delta_theta, theta, altitude = z
-    if rigid:
-        q_iad, delta_theta = q_rate, 0.0 * q_rate
-    return jnp.stack([speed * jnp.cos(alpha), speed * jnp.sin(alpha), q_rate, q_iad, theta,
-                      theta - delta_theta, altitude, y_ref[7]])
-
-
-def _modal_rates(y, dydt):
-    """Time derivatives of the modal coordinates from the state and its derivative."""
-    u, w = y[0], y[1]
-    speed_sq = u * u + w * w
-    return jnp.stack([(u * dydt[0] + w * dydt[1]) / jnp.sqrt(speed_sq),
-                      (u * dydt[1] - w * dydt[0]) / speed_sq, dydt[2], dydt[3],
-                      dydt[4] - dydt[5], dydt[4], dydt[6]])
+#: The coordinates of :mod:`iadsim.modal_coordinates`, in order.
+MODAL_COORDINATES = modal_coordinates.COORDINATES
 
 
 @partial(jax.jit, static_argnames=("keep", "rigid"))
 def _modal_jacobians(eom, y_ref, keep: tuple, rigid: bool):
     def one(eom_i, y_i):
-        u, w = y_i[0], y_i[1]
-        z_ref = jnp.stack([jnp.sqrt(u * u + w * w), jnp.arctan2(w, u), y_i[2], y_i[3],
-                           y_i[4] - y_i[5], y_i[4], y_i[6]])
+        z_ref = modal_coordinates.from_state(y_i, XP)
 
         def rates(z):
-            y = _modal_state(z, y_i, rigid)
-            return _modal_rates(y, eom_i(0.0, y, xp=XP))
+            y = modal_coordinates.to_state(z, y_i, rigid, XP)
+            return modal_coordinates.rates(y, eom_i(0.0, y, xp=XP), XP)
 
         full = jax.jacfwd(rates)(z_ref)
         index = jnp.asarray(keep)

@@ -13,10 +13,11 @@ from iadsim import io
 from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.analysis.fit import PAPER_R2_THRESHOLD, fit_decay
 from iadsim.analysis.modes import frozen_modes_along, linear_modes
-from iadsim.analysis.regime import TERMINATIONS, classify_regime
+from iadsim.analysis.regime import classify_regime
 from iadsim.cli.common import add_run_arguments, run_config_from_args
 from iadsim.errors import InputError
 from iadsim.simulate import simulate
+from iadsim.stop_rules import COMPLETED
 from iadsim.validation import (
     LINEAR_LIMIT_DEG,
     VALIDATION_ALPHA_DEG,
@@ -56,7 +57,7 @@ def register(commands) -> None:
         description="Classify a run as divergent, stable or dynamically-unstable from the "
                     "amplitude of alpha over its first and last cycle (docs/analysis.md).")
     regime.add_argument("trajectory", type=Path, help="trajectory file (.csv or .nc)")
-    regime.add_argument("--termination", choices=TERMINATIONS,
+    regime.add_argument("--termination", choices=COMPLETED,
                         help="stop reason, when the file does not record it")
     _add_format(regime)
     regime.set_defaults(handler=run_regime)

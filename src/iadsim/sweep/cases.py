@@ -11,15 +11,14 @@ it per case).  Nothing here imports JAX.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from iadsim import config, nondim, paths, presets
 from iadsim.case import initial_state_vector
-from iadsim.constants import DEG
 from iadsim.errors import InputError
+from iadsim.stop_rules import alpha_limit_rad
 from iadsim.sweep.spec import SweepSpec
 from iadsim.vehicle import Interface, Vehicle
 
@@ -85,32 +84,21 @@ def run_config(spec: SweepSpec, values: dict) -> config.RunConfig:
 
 
 def interface_arrays(vehicle: Vehicle, environment, case, values: dict):
-    """(kappa_hat, eta_hat, kappa, eta) arrays from hats or dimensional values.
-
-    Notes
-    -----
-    kappa = kappa_hat * (-C_m,alpha,comb q0 (S + S') d') and
-    eta = eta_hat * 2 sqrt(kappa I_eff) -- eqs (25)-(27) exactly as
-    :func:`iadsim.nondim.interface_from_hats` evaluates them, element-wise.
-    """
+    """(kappa_hat, eta_hat, kappa, eta) arrays from hats or dimensional values, by
+    :func:`iadsim.nondim.kappa_eta_from_hats` or :func:`iadsim.nondim.hats_from_kappa_eta`
+    (eqs 25-27) element-wise."""
     q0, mach0 = presets.initial_flight_condition(environment, case)
-    inertia = nondim.effective_inertia(vehicle)
     if "interface.kappa_hat" in values:
         kappa_hat = np.asarray(values["interface.kappa_hat"], dtype=float)
         eta_hat = np.asarray(values["interface.eta_hat"], dtype=float)
         _check_non_negative(("interface.kappa_hat", kappa_hat), ("interface.eta_hat", eta_hat))
-        kappa = kappa_hat * nondim.aerodynamic_stiffness(vehicle, q0, mach0)
-        eta = eta_hat * 2.0 * np.sqrt(kappa * inertia)
+        kappa, eta = nondim.kappa_eta_from_hats(vehicle, kappa_hat, eta_hat, q0, mach0)
         return kappa_hat, eta_hat, kappa, eta
     kappa = np.asarray(values["interface.kappa_nm_per_rad"], dtype=float)
     eta = np.asarray(values["interface.eta_nms_per_rad"], dtype=float)
     _check_non_negative(("interface.kappa_nm_per_rad", kappa),
                         ("interface.eta_nms_per_rad", eta))
-    kappa_hat = kappa / nondim.aerodynamic_stiffness(vehicle, q0, mach0)
-    critical = 2.0 * np.sqrt(kappa * inertia)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        eta_hat = np.where(critical > 0, eta / np.where(critical > 0, critical, 1.0),
-                           np.where(eta == 0, 0.0, math.inf))
+    kappa_hat, eta_hat = nondim.hats_from_kappa_eta(vehicle, kappa, eta, q0, mach0)
     return kappa_hat, eta_hat, kappa, eta
 
 
@@ -160,10 +148,6 @@ def describe_base(spec: SweepSpec) -> dict:
             "eta_hat": float(group.eta_hat[0]),
             "kappa_nm_per_rad": float(group.kappa_nm_per_rad[0]),
             "eta_nms_per_rad": float(group.eta_nms_per_rad[0])}
-
-
-def alpha_limit_rad(case) -> float | None:
-    return None if case.max_abs_alpha_deg is None else case.max_abs_alpha_deg * DEG
 
 
 __all__ = ["Group", "alpha_limit_rad", "describe_base", "groups", "interface_arrays",

@@ -35,7 +35,6 @@ from iadsim.analysis import modes as modes_module
 from iadsim.analysis.fast_fit import fit_many
 from iadsim.analysis.modes import linear_modes, matching_mode
 from iadsim.analysis.regime import classify_regime
-from iadsim.backends import STATUSES, TERMINATIONS
 from iadsim.backends import jax_backend as jb
 from iadsim.backends.jax_backend import Structure
 from iadsim.dynamics import flow_at_c
@@ -86,11 +85,7 @@ class SweepSummary:
 
 
 def _structure(group):
-    case = group.case
-    low, high = group.environment.atmosphere.altitude_range_m
-    return Structure(duration_s=float(case.duration_s), has_mach_stop=case.stop_mach is not None,
-                     has_alpha_stop=case.max_abs_alpha_deg is not None,
-                     has_altitude_range=math.isfinite(low) or math.isfinite(high))
+    return Structure.of(group.case, group.environment.atmosphere)
 
 
 def build_batch(spec: SweepSpec, indices):
@@ -157,7 +152,7 @@ def _chunk_fits(result, count: int) -> dict:
     """The eq-28 fit of every successful case of a chunk, by row: one call of
     :func:`iadsim.analysis.fast_fit.fit_many` (the reference fit, BLAS held to one thread:
     its bits do not depend on the process, so a chunk recomputed on resume is identical)."""
-    rows = [row for row in range(count) if STATUSES[int(result.status[row])] == "success"]
+    rows = [row for row in range(count) if result.status_name(row) == "success"]
     return dict(zip(rows, fit_many(result.series(row) for row in rows), strict=True))
 
 
@@ -175,7 +170,7 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
         out["start_amplitude_deg"][row] = regime.start_amplitude_deg
         out["end_amplitude_deg"][row] = regime.end_amplitude_deg
     modes = linear_modes(group.vehicle_at(position), group.environment, group.case)
-    omega = _long_omega(fit)
+    omega = fit.omega_long_rad_s
     mode = None
     if math.isfinite(omega) and any(m.oscillatory for m in modes):
         mode = matching_mode(modes, omega)
@@ -189,16 +184,6 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
         out["linear_decay_per_s"][row] = mode.decay_per_s
         out["linear_omega_rad_s"][row] = mode.omega_rad_s
         out["linear_mode_kind"][row] = mode.kind
-
-
-def _long_omega(fit) -> float:
-    """The fitted frequency of the mode ``b_long_per_s`` belongs to (NaN if none)."""
-    if not math.isfinite(fit.b_long_per_s):
-        return math.nan
-    for b, omega in ((fit.b1_per_s, fit.omega1_rad_s), (fit.b2_per_s, fit.omega2_rad_s)):
-        if b == fit.b_long_per_s:
-            return omega
-    return math.nan
 
 
 def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
@@ -225,8 +210,8 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
     for row in range(cases.size):
         group_index, position = where[row]
         group = found[group_index]
-        termination = TERMINATIONS[int(result.termination[row])]
-        status = STATUSES[int(result.status[row])]
+        termination = result.termination_name(row)
+        status = result.status_name(row)
         out["termination"][row] = termination
         out["status"][row] = status
         out["message"][row] = result.message[row]
@@ -293,11 +278,9 @@ def linear_map(spec: SweepSpec) -> dict[str, np.ndarray]:
 
 def _modes_from_eigenvalues(values) -> tuple[np.ndarray, np.ndarray]:
     """(decay, omega) of each mode: conjugate pairs once, sorted by frequency then decay,
-    with the thresholds of :func:`iadsim.analysis.modes.modes_of`."""
-    scale = max(float(np.max(np.abs(values))), 1.0)
-    keep = values[values.imag >= -1e-12 * scale]
-    omega = np.where(np.abs(keep.imag) <= 1e-12 * scale, 0.0, np.abs(keep.imag))
-    decay = keep.real
+    as :func:`iadsim.analysis.modes.modes_of` (:func:`iadsim.analysis.modes.mode_eigenvalues`)."""
+    _, kept = modes_module.mode_eigenvalues(values)
+    omega, decay = np.abs(kept.imag), kept.real
     order = np.lexsort((decay, omega))
     return decay[order], omega[order]
 
