@@ -29,7 +29,7 @@ class GlennMarsTemperature:
     Notes
     -----
     T [deg C] = upper_t0_c + upper_lapse_c_per_m h above ``break_altitude_m`` and
-    lower_t0_c + lower_lapse_c_per_m h below (PHYSICS.md section 4).
+    lower_t0_c + lower_lapse_c_per_m h below (docs/theory.md D4).
     """
 
     break_altitude_m: float = constants.GLENN_BREAK_ALTITUDE_M

@@ -15,7 +15,7 @@ class InitialState:
     """Initial conditions (paper Tables 3 and 4); angles in degrees at this edge.
 
     ``alpha_deg`` is the aeroshell angle of attack; the IAD's is alpha - delta_theta.
-    The flight-path angle is theta - alpha (PHYSICS.md section 1).
+    The flight-path angle is theta - alpha (docs/theory.md D1).
     """
 
     mach: float
@@ -56,7 +56,7 @@ class Case:
         Whether gravity acts.
     virtual_thrust
         Apply at C on each body a thrust cancelling that body's aerodynamic drag
-        (PHYSICS.md section 6, constant-velocity case).
+        (docs/theory.md D6, constant-velocity case).
     """
 
     name: str

@@ -17,7 +17,8 @@ from iadsim.dynamics import STATE_NAMES
 from iadsim.errors import InputError
 from iadsim.trajectory import DERIVED, Trajectory
 
-#: Leading CSV columns in this order (the issue's contract); every other series follows.
+#: Leading CSV columns in this order (the contract of docs/user-guide.md); every other
+#: series follows, each once.
 CSV_COLUMNS = ("time_s", "alpha_deg", "alpha_iad_deg", "delta_theta_deg", "q_rate_deg_s",
                "q_rate_iad_deg_s", "mach", "altitude_m", "dynamic_pressure_pa")
 METADATA_PREFIX = "# iadsim-metadata: "

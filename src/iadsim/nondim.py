@@ -1,4 +1,4 @@
-"""Non-dimensional interface stiffness and damping, paper eqs (25)-(27) (PHYSICS.md s.5)."""
+"""Non-dimensional interface stiffness and damping, paper eqs (25)-(27) (docs/theory.md D5)."""
 
 import math
 

@@ -29,7 +29,7 @@ from iadsim.vehicle import Vehicle
 
 #: Tolerances of the validation table (relative differences).
 DECAY_CONSTANT_RTOL = 0.01  # constant V and rho: B = -f1/2
-AMPLITUDE_RATIO_RTOL = 0.01  # the aim: within 1 % of the amplitude ratio
+AMPLITUDE_RATIO_RTOL = 0.01  # the validation's aim: within 1 % of the amplitude ratio
 ENVELOPE_RTOL = 0.01  # slowly-varying envelope along the free flight
 STIFF_HINGE_RTOL = 0.01  # kappa_hat = 1e4 flexible run vs the locked hinge
 DESCENT_RTOL = 0.01  # constant V through the exponential atmosphere: Bessel solution

@@ -16,7 +16,7 @@ class Body:
     mass_kg
         Mass.
     inertia_kg_m2
-        Pitch moment of inertia about the body's own centre of mass (PHYSICS.md s.2: the
+        Pitch moment of inertia about the body's own centre of mass (docs/theory.md D2: the
         paper's Table 1 value; the parallel-axis term is added by the dynamics).
     x_cm_m, z_cm_m
         Centre-of-mass location in the body frame.

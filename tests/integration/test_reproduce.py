@@ -86,7 +86,7 @@ EXPLORERS = {
     "explore-gravity-on": "fig07a_free_flight_neutral",
     "explore-gravity-off": "gravity_off_free_flight_neutral",
 }
-#: Report size limit [bytes] (the issue's ~15 MB for the default report).
+#: Report size limit [bytes] (the ~15 MB budget of the default report).
 MAX_REPORT_BYTES = 15e6
 
 

@@ -1,6 +1,6 @@
 """A resumed sweep is the uninterrupted one, bit for bit, fits included (issue 13, item 3).
 
-The procedure of the issue: a constant-velocity map (the paper's 5 s record, 1001 samples
+The procedure: a constant-velocity map (the paper's 5 s record, 1001 samples
 per case) is run whole with ``workers=2``, so its chunks are computed in spawned worker
 processes (one BLAS thread each, :func:`iadsim.sweep.distributed.worker_environment`).
 Then, for each chunk in turn, the store is copied with that one chunk file removed (what a
@@ -9,7 +9,7 @@ it in this process (``make_runner`` uses no pool for a single chunk), whose hist
 differs from the workers': other programs compiled and run before, other allocations, and
 BLAS with two threads instead of one (held so here, whatever OPENBLAS_NUM_THREADS the
 suite runs with: a two-thread OpenBLAS sums the pencil's Gram matrix in another order,
-which is what changed b1/omega1/b2/b_long by up to 6e-11 at 18-64 cells of the issue's
+which is what changed b1/omega1/b2/b_long by up to 6e-11 at 18-64 cells of a
 16 x 16 map).  Every variable must come back identical, NaN where NaN.
 """
 

@@ -16,7 +16,7 @@ def test_density_falls_by_e_per_scale_height():
 
 
 def test_constant_velocity_density_is_the_exponential_model_near_20_km():
-    # Paper Table 3 quotes 2.78e-3 kg/m^3, PHYSICS.md s.4 says this is rho(20 km).
+    # Paper Table 3 quotes 2.78e-3 kg/m^3, docs/theory.md D4 says this is rho(20 km).
     mars = atmosphere.mars_exponential()
     assert mars.density(20e3) == pytest.approx(2.78e-3, rel=2e-3)
     h = mars.altitude_at_density(2.78e-3)

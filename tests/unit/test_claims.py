@@ -195,7 +195,7 @@ def test_claim_verdict(name, expected, what, change):
 
 
 def test_failed_cells_never_agree_with_each_other():
-    # the case: every cell "failed" in every map used to compare equal
+    # the reported case: every cell "failed" in every map used to compare equal
     world = paper_world()
     fail_all(world)
     found = verdicts(world)

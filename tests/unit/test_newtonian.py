@@ -91,7 +91,7 @@ def test_cp_max_rejects_bad_flow():
 def test_sharp_cone_closed_forms_below_half_angle(half_angle_deg):
     theta = math.radians(half_angle_deg)
     alpha = np.radians(np.linspace(0.0, half_angle_deg, 7))
-    # one panel is the exact cone; PHYSICS.md s.3 closed forms
+    # one panel is the exact cone; docs/theory.md D3 closed forms
     result = newtonian_coefficients(sharp_cone(half_angle_deg), alpha, CP_MAX)
     ca = CP_MAX * (math.sin(theta) ** 2 * np.cos(alpha) ** 2
                    + 0.5 * math.cos(theta) ** 2 * np.sin(alpha) ** 2)
@@ -225,7 +225,7 @@ sphere_cones = st.builds(
 @settings(max_examples=40, deadline=None)
 @given(sphere_cones, st.floats(0.5, 3.0))
 def test_small_alpha_identities(geometry, cp_max):
-    # PHYSICS.md s.3, exact for the faceted body at any panel count
+    # docs/theory.md D3, exact for the faceted body at any panel count
     body = geometry.profile(40)
     d = small_alpha_derivatives(body, cp_max)
     projected = body.forward_projected_area_m2 / body.reference_area_m2

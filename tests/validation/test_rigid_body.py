@@ -1,4 +1,4 @@
-"""Rigid-body closed forms (PHYSICS.md s.8, paper Sec. III.A) for the locked-hinge pair,
+"""Rigid-body closed forms (docs/theory.md D8, paper Sec. III.A) for the locked-hinge pair,
 against the simulation, the linearised modes and a hand transfer of Table 1-2 values."""
 
 import numpy as np

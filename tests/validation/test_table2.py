@@ -45,7 +45,7 @@ def test_iad_moment_slope_reported(comparison, record_property):
 
 
 def test_iad_pitch_damping_cannot_match_table2(comparison, record_property):
-    # PHYSICS.md s.3: C_mQ(C) = C_mQ(cp) - 2 C_m,alpha^2 / C_N,alpha with C_mQ(cp) <= 0, so
+    # docs/theory.md D3: C_mQ(C) = C_mQ(cp) - 2 C_m,alpha^2 / C_N,alpha with C_mQ(cp) <= 0, so
     # Table 2's own slopes bound C_mQ' <= -0.387, and Table 2's -0.311 violates the bound.
     iad = comparison["iad"]
     record_property("iad_cmq_relative_difference", iad["cmq_per_rad"]["relative_difference"])

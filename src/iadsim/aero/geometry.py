@@ -10,7 +10,7 @@ Each body carries its reference area, reference length and the station of its mo
 reference point (the attachment point C for flight).  Shapes:
 
 - :class:`SphereCone`: spherical nose, cone, toroidal shoulder (the aeroshell forebody);
-- :class:`Isotensoid`: the isotensoid IAD meridian family of PHYSICS.md section 3, only its
+- :class:`Isotensoid`: the isotensoid IAD meridian family of docs/theory.md D3, only its
   external curved surface (the flat front panel is not wetted);
 - :class:`Profile`: any meridian given as points, e.g. read from a CSV file with
   :func:`read_profile_csv`.
@@ -248,7 +248,7 @@ class SphereCone:
 
 @dataclass(frozen=True)
 class Isotensoid:
-    """External curved surface of an isotensoid IAD (PHYSICS.md section 3).
+    """External curved surface of an isotensoid IAD (docs/theory.md D3).
 
     Parameters
     ----------

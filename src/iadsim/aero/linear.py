@@ -12,7 +12,7 @@ CMQ_SETTINGS = ("stable", "neutral", "unstable")
 
 @dataclass(frozen=True)
 class LinearAero:
-    """Linear aerodynamics about the attachment point C (PHYSICS.md section 3).
+    """Linear aerodynamics about the attachment point C (docs/theory.md D3).
 
     Parameters
     ----------

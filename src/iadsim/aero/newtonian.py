@@ -255,7 +255,7 @@ class SmallAlphaDerivatives:
 
     @property
     def cmq_at_center_of_pressure_per_rad(self) -> float:
-        """C_mQ(cp) = C_mQ(P) + 2 C_m,alpha(P)^2 / C_N,alpha (PHYSICS.md s.3); <= 0."""
+        """C_mQ(cp) = C_mQ(P) + 2 C_m,alpha(P)^2 / C_N,alpha (docs/theory.md D3); <= 0."""
         return self.cmq_per_rad + 2.0 * self.cm_alpha_per_rad**2 / self.cn_alpha_per_rad
 
     def about(self, reference_station_m: float) -> "SmallAlphaDerivatives":

@@ -1,4 +1,4 @@
-"""The paper's two-mode fit of the aeroshell angle of attack (eq 28, PHYSICS.md s.7).
+"""The paper's two-mode fit of the aeroshell angle of attack (eq 28, docs/theory.md D7).
 
 alpha(t) = A1 e^{B1 t} cos(w1 t + phi1) + A2 e^{B2 t} cos(w2 t + phi2)
 

@@ -337,7 +337,7 @@ def frozen_modes_along(trajectory: Trajectory, vehicle: Vehicle, environment: En
     -----
     Frozen eigenvalues give the local frequency and the local damping (-f1/2 for a rigid
     pair) of the pitch mode.  They miss what comes from the coefficients changing in time:
-    the (q0 / q)^(1/4) factor of the slowly-varying amplitude (PHYSICS.md s.8), the growth
+    the (q0 / q)^(1/4) factor of the slowly-varying amplitude (docs/theory.md D8), the growth
     from the falling dynamic pressure; :func:`frozen_envelope` puts it back.  A fitted
     eq-28 B of a free flight is therefore not any one frozen Re lambda; see
     docs/analysis.md.
@@ -376,7 +376,7 @@ def frozen_envelope(points: list[FrozenModes], trajectory: Trajectory
     """Amplitude of the aeroshell pitch mode predicted from frozen modes, A(t) / A(t0).
 
     A(t) / A(t0) = (q0 / q)^(1/4) exp(int Re lambda_pitch dt): the frozen decay rates plus
-    the slowly-varying-amplitude factor they miss (PHYSICS.md s.8); the integral is
+    the slowly-varying-amplitude factor they miss (docs/theory.md D8); the integral is
     trapezoidal over the frozen points, q is the trajectory's dynamic pressure there.
 
     Returns

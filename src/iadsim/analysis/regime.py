@@ -1,5 +1,5 @@
 """Free-flight stability regimes of the aeroshell angle of attack (paper Sec. III.C,
-PHYSICS.md s.7), from a precisely defined oscillation-amplitude measure.
+docs/theory.md D7), from a precisely defined oscillation-amplitude measure.
 
 Amplitude measure (also in docs/analysis.md)
 --------------------------------------------

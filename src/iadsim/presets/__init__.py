@@ -14,7 +14,7 @@ ENVIRONMENTS = ("mars", "mars-constant-density", "earth")
 CASES = ("free-flight", "constant-velocity")
 
 #: Gas constant and ratio of specific heats of each environment preset's air (used by a
-#: tabulated atmosphere given with temperatures): PHYSICS.md s.4 for Mars, US-1976 for Earth.
+#: tabulated atmosphere given with temperatures): docs/theory.md D4 for Mars, US-1976 for Earth.
 GAS_PROPERTIES = {
     "mars": {"gas_constant_j_kg_k": constants.MARS_GAS_CONSTANT_J_KG_K,
              "gamma": constants.MARS_GAMMA},

@@ -2,7 +2,7 @@
 
 The paper gives the shapes only in words (a 70 deg sphere-cone forebody; a scaled Mikulas &
 Bohon isotensoid whose flat front panel is not wetted) and Table 1's d, S.  The remaining
-parameters were fitted here, as PHYSICS.md section 3 describes (docs/aerodynamics.md):
+parameters were fitted here, as docs/theory.md D3 describes (docs/aerodynamics.md):
 
 Aeroshell
     70 deg sphere-cone, R = 2.25 m, nose radius 0.5 R = 1.125 m, shoulder radius
@@ -35,7 +35,7 @@ from iadsim.presets import paper_aero
 BODIES = ("aeroshell", "iad")
 
 #: Flow condition at which Table 2 is reproduced: Mach and ratio of specific heats
-#: (PHYSICS.md s.3: C_p,max ~ 1.826 for gamma ~ 1.33 at Mach ~ 4.6).
+#: (docs/theory.md D3: C_p,max ~ 1.826 for gamma ~ 1.33 at Mach ~ 4.6).
 TABLE2_MACH = 4.6
 TABLE2_GAMMA = constants.MARS_GAMMA
 

@@ -51,15 +51,15 @@ def table2_section() -> Section:
 
 
 def _cmq_bound_sentence(body: str, rows: dict) -> str:
-    """Whether Table 2's C_mQ of ``body`` satisfies the Newtonian bound (PHYSICS.md s.3)."""
+    """Whether Table 2's C_mQ of ``body`` satisfies the Newtonian bound (docs/theory.md D3)."""
     cmq = rows["cmq_per_rad"]["paper"]
     bound = rows["paper_cmq_newtonian_bound_per_rad"]
     name = {"aeroshell": "aeroshell's", "iad": "IAD's"}[body]
     if cmq <= bound:
         return (f"The {name} Table 2 C_mQ = {cmq:.3f} satisfies the Newtonian bound C_mQ <= "
-                f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (PHYSICS.md s.3).")
+                f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (docs/theory.md D3).")
     return (f"The {name} Table 2 C_mQ = {cmq:.3f} violates the Newtonian bound C_mQ <= "
-            f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (PHYSICS.md s.3): no Newtonian body "
+            f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (docs/theory.md D3): no Newtonian body "
             "with Table 2's slopes can reach it; see docs/aerodynamics.md.")
 
 
@@ -90,7 +90,7 @@ def validation_section(root: Path) -> tuple[Section, list]:
     section = Section(
         "Validation (Sec. III.A): rigid-body closed forms",
         ["The locked-hinge vehicle (one rigid body, coefficients transferred from C to the "
-         "pair's centre of mass) is compared with the closed forms of PHYSICS.md s.8, "
+         "pair's centre of mass) is compared with the closed forms of docs/theory.md D8, "
          f"starting at alpha = {settings.alpha_deg:g} deg so the linear theory applies."],
         [(["quantity", "closed form", "simulated", "difference", "tolerance", "result"], rows)],
         [(path.relative_to(root).as_posix(), "Simulated alpha(t) of the locked hinge in the "

@@ -44,7 +44,7 @@ MIN_CELLS_OF_KIND = 1
 #: "the pitch-rate lag damps the motion": Fig 9's largest |Delta theta| exceeds this [deg].
 MIN_RATE_LAG_DEG = 0.05
 #: "does not diverge at constant velocity": |alpha| stays below this [deg] (the free-flight
-#: case's divergence stop, PHYSICS.md / presets).
+#: case's divergence stop, docs/theory.md D7 / presets).
 DIVERGENCE_ALPHA_DEG = 30.0
 #: "the two bodies move together": |Delta theta| and |alpha - alpha'| stay below this [deg].
 TOGETHER_DEG = 0.01
