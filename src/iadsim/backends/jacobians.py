@@ -1,0 +1,79 @@
+"""Jacobians of the vector field by forward-mode AD, vmapped over a batch: the spectral
+radius that picks a case's solver, and the eigenvalues of the linearised motion in the
+coordinates of :mod:`iadsim.modal_coordinates` (those of :mod:`iadsim.analysis.modes`).
+"""
+
+from __future__ import annotations
+
+from iadsim.backends import jax_config  # noqa: F401 -- first: float64 before diffrax
+
+# isort: split
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from iadsim import modal_coordinates
+from iadsim.backends.batches import Batch
+from iadsim.backends.jax_linalg import XP
+from iadsim.dynamics import EquationsOfMotion
+
+
+@jax.jit
+def _jacobians(eom, y):
+    def one(eom_i, y_i):
+        return jax.jacfwd(lambda state: eom_i(0.0, state, xp=XP))(y_i)
+    return jax.vmap(one)(eom, y)
+
+
+@jax.jit
+def _eigenvalues(matrices):
+    return jnp.linalg.eigvals(matrices)
+
+
+def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:
+    """d(dy/dt)/dy (n, 8, 8) by forward-mode AD of the vector field, at states ``y`` (n, 8)."""
+    return np.asarray(_jacobians(eom, jnp.asarray(y, dtype=float)))
+
+
+def spectral_radius(batch: Batch) -> np.ndarray:
+    """Largest |eigenvalue| of the Jacobian at each case's initial state [1/s]."""
+    values = np.asarray(_eigenvalues(jnp.asarray(jacobians(batch.eom, batch.y0))))
+    return np.max(np.abs(values), axis=1)
+
+
+#: The coordinates of :mod:`iadsim.modal_coordinates`, in order.
+MODAL_COORDINATES = modal_coordinates.COORDINATES
+
+
+@partial(jax.jit, static_argnames=("keep", "rigid"))
+def _modal_jacobians(eom, y_ref, keep: tuple, rigid: bool):
+    def one(eom_i, y_i):
+        z_ref = modal_coordinates.from_state(y_i, XP)
+
+        def rates(z):
+            y = modal_coordinates.to_state(z, y_i, rigid, XP)
+            return modal_coordinates.rates(y, eom_i(0.0, y, xp=XP), XP)
+
+        full = jax.jacfwd(rates)(z_ref)
+        index = jnp.asarray(keep)
+        return full[index][:, index]
+
+    return jax.vmap(one)(eom, y_ref)
+
+
+def modal_eigenvalues(eom: EquationsOfMotion, y_ref, coordinates) -> np.ndarray:
+    """Eigenvalues (n, k) of the linearised motion at states ``y_ref`` (n, 8).
+
+    The Jacobian is taken in the coordinates of :func:`iadsim.analysis.modes.linearise`
+    (airspeed, angle of attack, pitch rates, hinge angle, common pitch, altitude), reduced
+    to ``coordinates`` (the ones that linearisation keeps), by forward-mode AD instead of
+    central differences, vmapped over the cases.  At a trim the coordinates do not matter;
+    at a frozen point of a decelerating flight they do, hence the same ones.
+    """
+    keep = tuple(MODAL_COORDINATES.index(name) for name in coordinates)
+    rigid = bool(eom.vehicle.rigid)
+    matrices = _modal_jacobians(eom, jnp.asarray(y_ref, dtype=float), keep, rigid)
+    return np.asarray(_eigenvalues(matrices))

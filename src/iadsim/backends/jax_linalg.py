@@ -1,0 +1,127 @@
+"""The backend's arrays: the package's dataclasses as JAX pytrees, and the array namespace
+the physics is called with (``jax.numpy`` plus an unrolled solve for small SPD systems).
+
+The frozen dataclasses the equations are made of (vehicle, bodies, interface, aerodynamic
+models, atmospheres) are registered here -- not in the core package, which stays
+importable without JAX -- as pytrees whose numeric fields are leaves.  A batch of cases is
+one such pytree whose leaves carry a leading case axis, and ``jax.vmap`` maps over it.
+"""
+
+from iadsim.backends import jax_config  # noqa: F401 -- first: float64 before diffrax
+
+# isort: split
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+
+# ----------------------------------------------------------------------------- pytrees
+
+_REGISTERED: dict = {}
+
+
+def _is_static(value) -> bool:
+    """Python switches and labels are structure (they select code paths), not leaves."""
+    return value is None or isinstance(value, (bool, str))
+
+
+def _register(cls, example) -> None:
+    """Register ``cls``; its static fields are those holding ``None``/bool/str in
+    ``example`` (fixed per class, so a tree of booleans made by ``tree_map`` -- as equinox
+    filters do -- keeps the same structure)."""
+    names = tuple(f.name for f in dataclasses.fields(cls))
+    static_names = tuple(name for name in names if _is_static(getattr(example, name)))
+    data_names = tuple(name for name in names if name not in static_names)
+
+    def flatten(obj):
+        return (tuple(getattr(obj, name) for name in data_names),
+                tuple(getattr(obj, name) for name in static_names))
+
+    def unflatten(static, children):
+        # Bypass __init__ / __post_init__: leaves may be tracers or batched arrays, which
+        # the construction-time validators rightly reject.  The host-side objects the
+        # batch was made from were validated when they were built.
+        obj = object.__new__(cls)
+        for name, value in zip(data_names, children, strict=True):
+            object.__setattr__(obj, name, value)
+        for name, value in zip(static_names, static, strict=True):
+            object.__setattr__(obj, name, value)
+        return obj
+
+    jax.tree_util.register_pytree_node(cls, flatten, unflatten)
+    _REGISTERED[cls] = static_names
+
+
+def register_pytrees(obj) -> None:
+    """Register the dataclass types found in ``obj`` (recursively) as JAX pytrees.
+
+    Numeric fields (floats, arrays) become leaves; ``None``, booleans and strings stay
+    static.  Idempotent.
+    """
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        cls = type(obj)
+        if hasattr(cls, "tree_flatten") and hasattr(cls, "tree_unflatten"):
+            # A class that says which arrays its evaluation reads (TabulatedAero).
+            if cls not in _REGISTERED:
+                jax.tree_util.register_pytree_node_class(cls)
+                _REGISTERED[cls] = ()
+            return
+        if cls not in _REGISTERED:
+            _register(cls, obj)
+        for f in dataclasses.fields(obj):
+            register_pytrees(getattr(obj, f.name))
+
+
+def replace_unchecked(obj, **changes):
+    """``dataclasses.replace`` without validation, for objects holding batched leaves."""
+    new = object.__new__(type(obj))
+    for f in dataclasses.fields(obj):
+        object.__setattr__(new, f.name, changes.get(f.name, getattr(obj, f.name)))
+    return new
+
+
+# ----------------------------------------------------------------------------- namespace
+
+
+class _JaxNamespace:
+    """``jax.numpy`` with a ``linalg.solve`` for the small SPD systems of the dynamics.
+
+    The equations of motion end in one 4 x 4 solve with the kinetic-energy matrix, which is
+    symmetric positive definite.  Under ``vmap`` on CPU, ``jnp.linalg.solve`` is a LAPACK
+    call per case and costs about five times the rest of the vector field; unrolled
+    Gaussian elimination (no pivoting needed for an SPD matrix) vectorises across the batch.
+    Every other function is ``jax.numpy``'s own.
+    """
+
+    class linalg:  # noqa: N801  (mirrors the array-API sub-namespace)
+        @staticmethod
+        def solve(matrix, rhs):
+            return solve_spd_unrolled(matrix, rhs)
+
+    def __getattr__(self, name):
+        return getattr(jnp, name)
+
+
+def solve_spd_unrolled(matrix, rhs):
+    """Solve ``matrix @ x = rhs`` for small SPD ``matrix`` (..., n, n), ``rhs`` (..., n, k)."""
+    size = matrix.shape[-1]
+    a = [[matrix[..., i, j] for j in range(size)] for i in range(size)]
+    b = [rhs[..., i, :] for i in range(size)]
+    for k in range(size):
+        for i in range(k + 1, size):
+            factor = a[i][k] / a[k][k]
+            for j in range(k + 1, size):
+                a[i][j] = a[i][j] - factor * a[k][j]
+            b[i] = b[i] - factor[..., None] * b[k]
+    x = [None] * size
+    for i in reversed(range(size)):
+        acc = b[i]
+        for j in range(i + 1, size):
+            acc = acc - a[i][j][..., None] * x[j]
+        x[i] = acc / a[i][i][..., None]
+    return jnp.stack(x, axis=-2)
+
+
+#: The array namespace the backend passes to the physics.
+XP = _JaxNamespace()
