@@ -1,8 +1,8 @@
 """Code statistics of the package: lines, the longest functions, function-level imports.
 
 Usage: ``python tools/code_stats.py [--limit 60] [src/iadsim]``.  Prints the package's line
-count, every function longer than ``--limit`` lines (longest first) and every import
-statement inside a function body.
+count, every function longer than ``--limit`` lines (longest first; with its length less
+its docstring, "code") and every import statement inside a function body.
 """
 
 import argparse
@@ -23,6 +23,15 @@ def functions(tree: ast.AST):
             else:
                 yield from walk(child, prefix)
     yield from walk(tree, "")
+
+
+def docstring_lines(node) -> int:
+    """Lines of the docstring of function ``node`` (0 without one)."""
+    first = node.body[0] if node.body else None
+    if isinstance(first, ast.Expr) and isinstance(getattr(first, "value", None), ast.Constant) \
+            and isinstance(first.value.value, str):
+        return first.end_lineno - first.lineno + 1
+    return 0
 
 
 def local_imports(node: ast.AST):
@@ -46,7 +55,8 @@ def main() -> None:
         for name, node in functions(tree):
             length = node.end_lineno - node.lineno + 1
             if length > args.limit:
-                long.append((length, f"{path}:{node.lineno} {name}"))
+                code = length - docstring_lines(node)
+                long.append((length, f"(code {code:3d})  {path}:{node.lineno} {name}"))
             for statement in local_imports(node):
                 imports.add((str(path), statement.lineno, ast.unparse(statement)))
     print(f"{len(files)} files, {total} lines")

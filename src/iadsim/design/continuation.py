@@ -399,6 +399,43 @@ def _covered(x, eigenvalue, traced, tolerance: float) -> bool:
 # ----------------------------------------------------------------------------- driver
 
 
+def _boundary_function(affine, margin: Margin, kind: str):
+    """The scalar whose zero is the ``kind`` boundary at x = (log10 kappa_hat, log10
+    eta_hat): the margin excess (dynamic), or the signed smallest |eigenvalue| (static)."""
+    def scalar(x):
+        excess, sign = _indicators(affine, margin, x[0], x[1])
+        if kind == "dynamic":
+            return excess
+        point = spectrum(affine, 10.0 ** x[0], 10.0 ** x[1])
+        return sign * float(np.min(np.abs(point.values)))
+    return scalar
+
+
+def _seed_index(point, kind: str, margin: Margin) -> int | None:
+    """The eigenvalue a seed continues: the least damped against the margin (dynamic), or
+    the real one nearest zero (static); None when there is none."""
+    if kind == "dynamic":
+        return point.least_damped(margin)
+    real = np.abs(point.values.imag) <= 1e-8 * max(np.abs(point.values).max(), 1)
+    candidates = np.flatnonzero(real)
+    if not candidates.size:
+        return None
+    return int(candidates[np.argmin(np.abs(point.values[candidates]))])
+
+
+def _whole_branch(affine, margin: Margin, kind: str, start, box: Box,
+                  settings: ContinuationSettings):
+    """(nodes, ends, closed) of the branch through ``start``: continued forward, and
+    backward too unless it closed on itself."""
+    direction = _tangent(start)
+    forward, end_f, closed = _half_branch(affine, margin, kind, start, direction, box,
+                                          settings)
+    if closed:
+        return [start, *forward], ("closed", "closed"), True
+    backward, end_b, _ = _half_branch(affine, margin, kind, start, -direction, box, settings)
+    return [*reversed(backward), start, *forward], (end_b, end_f), False
+
+
 def trace_boundaries(affine, margin: Margin | None = None, box: Box | None = None,
                      settings: ContinuationSettings | None = None,
                      kinds: tuple = KINDS) -> Boundary:
@@ -432,44 +469,22 @@ def trace_boundaries(affine, margin: Margin | None = None, box: Box | None = Non
     for kind, values in (("dynamic", dynamic), ("static", static)):
         if kind not in kinds:
             continue
-
-        def scalar(x, kind=kind):
-            excess, sign = _indicators(affine, margin, x[0], x[1])
-            if kind == "dynamic":
-                return excess
-            point = spectrum(affine, 10.0 ** x[0], 10.0 ** x[1])
-            return sign * float(np.min(np.abs(point.values)))
-
+        scalar = _boundary_function(affine, margin, kind)
         for a, b, fa, fb in _seed_edges(log_k, log_e, values):
             if kind == "static":
                 fa, fb = scalar(a), scalar(b)
             x = _refine_on_edge(scalar, a, b, fa, fb)
             point = spectrum(affine, 10.0 ** x[0], 10.0 ** x[1])
-            if kind == "dynamic":
-                index = point.least_damped(margin)
-                if index is None:
-                    continue
-            else:
-                real = np.abs(point.values.imag) <= 1e-8 * max(np.abs(point.values).max(), 1)
-                candidates = np.flatnonzero(real)
-                if not candidates.size:
-                    continue
-                index = int(candidates[np.argmin(np.abs(point.values[candidates]))])
+            index = _seed_index(point, kind, margin)
+            if index is None:
+                continue
             start, _ = _correct(affine, margin, kind, x, complex(point.values[index]),
                                 settings)
             if start is None or not box.contains(start.x, 1e-9) or \
                     _covered(start.x, start.eigenvalue, traced[kind], 0.3 * cell):
                 continue
             seeds += 1
-            direction = _tangent(start)
-            forward, end_f, closed = _half_branch(affine, margin, kind, start, direction, box,
-                                                  settings)
-            if closed:
-                nodes, ends = [start, *forward], ("closed", "closed")
-            else:
-                backward, end_b, _ = _half_branch(affine, margin, kind, start, -direction, box,
-                                                  settings)
-                nodes, ends = [*reversed(backward), start, *forward], (end_b, end_f)
+            nodes, ends, closed = _whole_branch(affine, margin, kind, start, box, settings)
             traced[kind].append(nodes)
             branches.append(Branch(kind, _to_points(nodes, kind, margin, len(branches)), ends,
                                    closed))

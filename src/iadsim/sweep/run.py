@@ -367,44 +367,61 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
         missing = missing[:stop_after_chunks]
     if progress:
         progress(resumed, spec.size)
-    computed = 0
+    computed, runner_name = 0, "none"
     if missing:
         own = runner is None
         if own:
             runner = make_runner(workers if len(missing) > 1 else 1, scheduler,
                                  cluster_workers, client)
         runner_name = runner.name
-        spec_json = spec.to_json()
-        submitted, chunk_of = [], {}
         try:
-            for chunk in missing:
-                handle = runner.submit(compute_chunk, spec_json, chunk.to_dict(),
-                                       radius[list(chunk.cases)])
-                submitted.append(handle)  # keeps the handles alive: their ids are the keys
-                chunk_of[id(handle)] = chunk
-            for handle, arrays in runner.as_completed(submitted):
-                chunk = chunk_of[id(handle)]
-                if store:
-                    store.write(chunk.index, arrays)
-                else:
-                    results[chunk.index] = arrays
-                computed += len(chunk.cases)
-                if progress:
-                    progress(resumed + computed, spec.size)
+            computed = _compute(spec, missing, radius, runner, store, results,
+                                progress and (lambda count: progress(resumed + count, spec.size)))
         except BaseException:
             if own:
                 runner.close(cancel=True)
             raise
         if own:
             runner.close()
-    else:
-        runner_name = "none"
     complete = resumed + computed == spec.size
     summary = dict(cases=spec.size, computed_cases=computed, resumed_cases=resumed,
                    chunks=len(chunks), runner=runner_name, complete=complete)
     if not complete:
         return None, SweepSummary(failures=-1, wall_time_s=time.perf_counter() - started,
                                   **summary)
+    dataset, failures = _assemble(spec, chunks, store, results)
+    if output is not None:
+        sweep_dataset.write_netcdf(dataset, output)
+    return dataset, SweepSummary(failures=failures, wall_time_s=time.perf_counter() - started,
+                                 **summary)
+
+
+def _compute(spec, missing, radius, runner, store, results, report) -> int:
+    """Run the ``missing`` chunks on ``runner``, each finished one into ``store`` (or
+    ``results``); ``report(cases computed so far)`` after each unless ``report`` is None.
+    Returns the cases computed."""
+    spec_json = spec.to_json()
+    submitted, chunk_of = [], {}
+    for chunk in missing:
+        handle = runner.submit(compute_chunk, spec_json, chunk.to_dict(),
+                               radius[list(chunk.cases)])
+        submitted.append(handle)  # keeps the handles alive: their ids are the keys
+        chunk_of[id(handle)] = chunk
+    computed = 0
+    for handle, arrays in runner.as_completed(submitted):
+        chunk = chunk_of[id(handle)]
+        if store:
+            store.write(chunk.index, arrays)
+        else:
+            results[chunk.index] = arrays
+        computed += len(chunk.cases)
+        if report:
+            report(computed)
+    return computed
+
+
+def _assemble(spec, chunks, store, results):
+    """(dataset, failed cases) from every chunk (stored, or in ``results``)."""
     arrays = sweep_dataset.empty_results(spec.size)
     histories = history.empty(spec.size)
     for chunk in chunks:
@@ -416,11 +433,7 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
     dataset = sweep_dataset.assemble(spec, arrays, _interface_values(spec),
                                      sweep_cases.describe_base(spec),
                                      extra=history.dataset_variables(histories, spec.shape))
-    failures = int(np.sum(arrays["status"] != "success"))
-    if output is not None:
-        sweep_dataset.write_netcdf(dataset, output)
-    return dataset, SweepSummary(failures=failures, wall_time_s=time.perf_counter() - started,
-                                 **summary)
+    return dataset, int(np.sum(arrays["status"] != "success"))
 
 
 def _run_linear(spec, output, progress, started):
