@@ -6,15 +6,14 @@ array namespace ``xp`` (``numpy`` or the JAX backend's), and feed both integrato
 SciPy path makes one terminal event per margin (:meth:`StopRules.scipy_events`), the
 batched path one diffrax event on their maximum (:mod:`iadsim.backends.jax_backend`).
 
-====================  ===============================================  ================
-termination           margin                                            rule on when
-====================  ===============================================  ================
-``mach``              stop_mach - Mach                                  ``case.stop_mach``
-``alpha``             abs(alpha) - limit                                ``case.max_abs_alpha_deg``
-``alpha_iad``         abs(alpha') - limit                               ``case.max_abs_alpha_deg``
-``altitude-range``    max(low - h, h - high)                            the atmosphere has
-                                                                        finite bounds
-====================  ===============================================  ================
+==================  ======================  ============================================
+termination         margin                  rule on when
+==================  ======================  ============================================
+``mach``            stop_mach - Mach        ``case.stop_mach`` is set
+``alpha``           abs(alpha) - limit      ``case.max_abs_alpha_deg`` is set
+``alpha_iad``       abs(alpha') - limit     ``case.max_abs_alpha_deg`` is set
+``altitude-range``  max(low - h, h - high)  the atmosphere's valid altitudes are bounded
+==================  ======================  ============================================
 
 ``duration`` ends a run that reached ``case.duration_s``; ``solver-failure`` one the
 integrator gave up on; ``altitude-range`` (the case left its atmosphere's valid altitudes)
