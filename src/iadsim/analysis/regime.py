@@ -37,7 +37,6 @@ from iadsim.stop_rules import ANGLE_STOPS, COMPLETED
 
 REGIMES = ("divergent", "stable", "dynamically-unstable")
 
-
 #: Zero crossings needed for cycle windows (two separate cycles); fewer: quarter windows.
 MIN_CROSSINGS = 4
 FALLBACK_WINDOW_FRACTION = 0.25
