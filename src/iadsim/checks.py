@@ -1,7 +1,9 @@
 """Small validators used at construction time.  They raise :class:`InputError`."""
 
+import csv
 import math
 from numbers import Real
+from pathlib import Path
 
 from iadsim.errors import InputError
 
@@ -55,9 +57,6 @@ def known_keys(table: object, allowed: tuple[str, ...], prefix: str) -> None:
 def csv_header_and_rows(path, columns_hint: str):
     """Header cells and numbered data lines of a CSV text file; ``#`` lines and blank lines
     are skipped.  Returns ``(header_line_number, header_cells, [(number, line), ...])``."""
-    import csv
-    from pathlib import Path
-
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -70,3 +69,10 @@ def csv_header_and_rows(path, columns_hint: str):
     header_number, header_text = rows[0]
     header = [name.strip() for name in next(csv.reader([header_text]))]
     return header_number, header, rows[1:]
+
+
+def integer_at_least(field: str, value: object, low: int) -> int:
+    """An ``int`` (not a bool) of at least ``low``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < low:
+        raise InputError(field, f"be an integer >= {low}", value)
+    return value

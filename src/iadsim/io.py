@@ -6,6 +6,7 @@ status); readers that skip ``#`` lines (numpy, pandas ``comment="#"``) see a pla
 
 import csv
 import json
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +17,8 @@ from iadsim.dynamics import STATE_NAMES
 from iadsim.errors import InputError
 from iadsim.trajectory import DERIVED, Trajectory
 
-#: Leading CSV columns in this order (the issue's contract); every other series follows.
+#: Leading CSV columns in this order (the contract of docs/user-guide.md); every other
+#: series follows, each once.
 CSV_COLUMNS = ("time_s", "alpha_deg", "alpha_iad_deg", "delta_theta_deg", "q_rate_deg_s",
                "q_rate_iad_deg_s", "mach", "altitude_m", "dynamic_pressure_pa")
 METADATA_PREFIX = "# iadsim-metadata: "
@@ -119,8 +121,6 @@ def read_trajectory(path: Path | str) -> xr.Dataset:
 
 def recorded_config(path: Path | str) -> dict:
     """The config tables recorded in an iadsim output file (to rerun it)."""
-    import tomllib
-
     text = read_trajectory(path).attrs.get("config_toml", "")
     if not text:
         raise InputError(str(path), "carry an iadsim config (config_toml attribute)", "none")

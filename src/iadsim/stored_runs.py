@@ -2,8 +2,9 @@
 
 Inside ``with stored_runs(folder):`` every :func:`iadsim.simulate.simulate` call first looks
 for its inputs' entry in ``folder`` and, when absent, integrates and stores the result.  The
-key is a SHA-256 of the pickled inputs (vehicle, environment, case, solver options), the
-package version and a hash of the package's source files, so an entry is only ever read by
+key is a SHA-256 of the inputs (vehicle, environment, case, solver options: every field of
+every dataclass, :func:`iadsim.provenance.inputs_digest`), the package version and a hash
+of the package's source files, so an entry is only ever read by
 the code that wrote it for the same inputs; a miss costs one integration.  Entries are
 written atomically (temporary file, then ``os.replace``).  ``iadsim reproduce`` keeps its
 named runs and rigid-body validation runs here, as its sweeps keep their chunks.
@@ -13,17 +14,14 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-import hashlib
 import json
 import os
-import pickle
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from iadsim import __version__
-from iadsim.backends.program_cache import source_digest
+from iadsim.provenance import inputs_digest
 from iadsim.trajectory import Trajectory
 
 _FOLDER: contextvars.ContextVar[Path | None] = contextvars.ContextVar("iadsim_stored_runs",
@@ -49,13 +47,13 @@ def active_folder() -> Path | None:
 
 
 def entry(folder: Path, *inputs) -> Path | None:
-    """The file of the run of ``inputs`` in ``folder`` (None: inputs that cannot be
-    pickled, e.g. a user's callable, are not stored)."""
+    """The file of the run of ``inputs`` in ``folder`` (None: inputs holding something that
+    cannot be digested, e.g. a user's callable, are not stored)."""
     try:
-        data = pickle.dumps((__version__, source_digest(), inputs), protocol=5)
-    except (pickle.PicklingError, TypeError, AttributeError):
+        digest = inputs_digest(*inputs)
+    except TypeError:
         return None
-    return folder / f"run-{hashlib.sha256(data).hexdigest()[:32]}.npz"
+    return folder / f"run-{digest[:32]}.npz"
 
 
 def load(path: Path) -> Trajectory | None:

@@ -1,6 +1,7 @@
 """The result of one simulation: a value holding time series, derived quantities and status."""
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,6 +33,22 @@ DERIVED = {
 }
 
 
+class History(NamedTuple):
+    """The angle histories of one run -- what the analysis reads (the eq-28 fit, the regime)
+    and what a batched solve keeps per case: a view shared by :class:`Trajectory` and
+    :class:`iadsim.backends.jax_backend.BatchResult`."""
+
+    time_s: np.ndarray
+    alpha_deg: np.ndarray
+    delta_theta_deg: np.ndarray
+
+
+def past_last_sample(time_s, stop_time_s: float) -> bool:
+    """Whether a stopping point at ``stop_time_s`` comes after the last output sample (and is
+    appended to the series) rather than on it: the one rule of both integrators."""
+    return not len(time_s) or stop_time_s > time_s[-1] * (1 + 1e-12) + 1e-12
+
+
 def _moment_about_cm(r_x, r_z, force):
     """Moment about the CM of a force applied at C, where the CM sits at r from C."""
     return -(r_z * force[0] - r_x * force[1])
@@ -44,15 +61,9 @@ def derived_quantities(eom: EquationsOfMotion, states: np.ndarray) -> dict[str, 
     y = states
     flow = flow_at_c(y, eom.atmosphere)
     loads = eom.loads(y)
-    du, dw, dq, _ = eom.accelerations(y)
+    hinge = eom.hinge_force(y, loads, eom.accelerations(y))
     shell = eom.vehicle.aeroshell
-    r_x, r_z, m = shell.x_cm_m, shell.z_cm_m, shell.mass_kg
-    q, u, w = y[2], y[0], y[1]
-    a_cm = (du + q * w + dq * r_z - q * q * r_x, dw - q * u - dq * r_x - q * q * r_z)
-    hinge = tuple(
-        m * a_cm[i] - loads.aero_force[i] - loads.thrust_force[i] - loads.gravity_force[i]
-        for i in range(2)
-    )
+    r_x, r_z, q = shell.x_cm_m, shell.z_cm_m, y[2]
     aero = loads.aero_moment + _moment_about_cm(r_x, r_z, loads.aero_force)
     iad_force = _moment_about_cm(r_x, r_z, hinge)
     thrust = _moment_about_cm(r_x, r_z, loads.thrust_force)
@@ -95,7 +106,7 @@ class Trajectory:
     status
         'success' or 'failed'.
     termination
-        'mach', 'alpha', 'alpha_iad', 'duration', or 'solver-failure'.
+        One of :data:`iadsim.stop_rules.TERMINATIONS`.
     message
         The solver's message or the failure reason.
     nfev, njev, nlu
@@ -122,6 +133,10 @@ class Trajectory:
     @property
     def ok(self) -> bool:
         return self.status == "success"
+
+    def history(self) -> History:
+        """The angle histories (grid samples plus the stopping point)."""
+        return History(self.time_s, self.derived["alpha_deg"], self.derived["delta_theta_deg"])
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time_s":

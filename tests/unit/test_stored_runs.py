@@ -6,6 +6,7 @@ import importlib
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from iadsim import presets, simulate
 from iadsim.stored_runs import stored_runs
@@ -57,3 +58,20 @@ def test_a_damaged_entry_is_integrated_again(tmp_path):
         entry.write_bytes(b"not a numpy file")
         assert_same(first, simulate(*inputs))
         assert entry.read_bytes().startswith(b"PK")  # rewritten whole
+
+
+def test_the_key_sees_every_field_and_refuses_what_it_cannot_read():
+    from iadsim.provenance import inputs_digest
+    from iadsim.trajectory import Trajectory
+
+    vehicle, environment, case = short_scenario()
+    key = inputs_digest(vehicle, environment, case)
+    assert key == inputs_digest(*short_scenario())  # rebuilt equal inputs: the same key
+    assert key != inputs_digest(vehicle, environment, replace(case, duration_s=0.5 + 1e-15))
+    # a field hidden from repr still counts
+    hidden = Trajectory("a", np.zeros(2), np.zeros((8, 2)), {"x": np.zeros(2)}, "success",
+                        "duration", "", 1)
+    shown = replace(hidden, derived={"x": np.ones(2)})
+    assert repr(hidden) == repr(shown) and inputs_digest(hidden) != inputs_digest(shown)
+    with pytest.raises(TypeError):
+        inputs_digest(lambda t: t)

@@ -1,4 +1,4 @@
-"""The paper's two-mode fit of the aeroshell angle of attack (eq 28, PHYSICS.md s.7).
+"""The paper's two-mode fit of the aeroshell angle of attack (eq 28, docs/theory.md D7).
 
 alpha(t) = A1 e^{B1 t} cos(w1 t + phi1) + A2 e^{B2 t} cos(w2 t + phi2)
 
@@ -115,6 +115,14 @@ class FitResult:
     n_modes: int
     offset_deg: float = 0.0
     rmse_deg: float = math.nan
+
+    @property
+    def omega_long_rad_s(self) -> float:
+        """The fitted frequency of the mode ``b_long_per_s`` belongs to (NaN if none)."""
+        for b, omega in ((self.b1_per_s, self.omega1_rad_s), (self.b2_per_s, self.omega2_rad_s)):
+            if b == self.b_long_per_s:
+                return omega
+        return math.nan
 
     def as_dict(self) -> dict:
         """JSON-ready dict (the CLI keys first); NaN becomes None."""

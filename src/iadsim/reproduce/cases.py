@@ -6,9 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
-from iadsim import io, presets
+from iadsim import io, presets, validation
 from iadsim.analysis import rigid_body
 from iadsim.analysis.regime import classify_regime, oscillation_peaks
+from iadsim.presets.paper_geometry import table2_comparison
 from iadsim.reproduce import figures
 from iadsim.reproduce.report import Section
 from iadsim.simulate import simulate
@@ -32,8 +33,6 @@ class NamedRun:
 
 
 def table2_section() -> Section:
-    from iadsim.aero.paper_geometry import table2_comparison
-
     comparison = table2_comparison()
     rows = []
     for body in ("aeroshell", "iad"):
@@ -52,24 +51,24 @@ def table2_section() -> Section:
 
 
 def _cmq_bound_sentence(body: str, rows: dict) -> str:
-    """Whether Table 2's C_mQ of ``body`` satisfies the Newtonian bound (PHYSICS.md s.3)."""
+    """Whether Table 2's C_mQ of ``body`` satisfies the Newtonian bound (docs/theory.md D3)."""
     cmq = rows["cmq_per_rad"]["paper"]
     bound = rows["paper_cmq_newtonian_bound_per_rad"]
     name = {"aeroshell": "aeroshell's", "iad": "IAD's"}[body]
     if cmq <= bound:
         return (f"The {name} Table 2 C_mQ = {cmq:.3f} satisfies the Newtonian bound C_mQ <= "
-                f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (PHYSICS.md s.3).")
+                f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (docs/theory.md D3).")
     return (f"The {name} Table 2 C_mQ = {cmq:.3f} violates the Newtonian bound C_mQ <= "
-            f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (PHYSICS.md s.3): no Newtonian body "
+            f"-2 C_m,alpha^2 / C_N,alpha = {bound:.3f} (docs/theory.md D3): no Newtonian body "
             "with Table 2's slopes can reach it; see docs/aerodynamics.md.")
 
 
 def validation_section(root: Path) -> tuple[Section, list]:
-    table = rigid_body.validation_table()
+    table = validation.validation_table()
     rows = [[row.quantity, f"{row.closed_form:.6g}", f"{row.simulated:.6g}",
              f"{100 * row.relative_difference:+.3f} %", f"{100 * row.tolerance:g} % "
              f"({row.tolerance_name})", "pass" if row.passed else "FAIL"] for row in table]
-    settings = rigid_body.ValidationSettings()
+    settings = validation.ValidationSettings()
     scenario = presets.paper_scenario("free-flight", settings.stiff_kappa_hat, 2.0,
                                       settings.cmq)
     case = settings.linear_case(scenario.case)
@@ -83,7 +82,7 @@ def validation_section(root: Path) -> tuple[Section, list]:
     path = figures.validation(trajectory, start * ratio,
                               "Rigid-body validation: locked hinge, Mars free flight",
                               root / "validation.png")
-    descent = rigid_body.exponential_descent_comparison(settings)
+    descent = validation.exponential_descent_comparison(settings)
     descent_path = figures.validation_curve(
         descent.trajectory.time_s, descent.simulated_alpha_deg, descent.closed_alpha_deg,
         "Rigid-body validation: constant V, exponential atmosphere",
@@ -91,7 +90,7 @@ def validation_section(root: Path) -> tuple[Section, list]:
     section = Section(
         "Validation (Sec. III.A): rigid-body closed forms",
         ["The locked-hinge vehicle (one rigid body, coefficients transferred from C to the "
-         "pair's centre of mass) is compared with the closed forms of PHYSICS.md s.8, "
+         "pair's centre of mass) is compared with the closed forms of docs/theory.md D8, "
          f"starting at alpha = {settings.alpha_deg:g} deg so the linear theory applies."],
         [(["quantity", "closed form", "simulated", "difference", "tolerance", "result"], rows)],
         [(path.relative_to(root).as_posix(), "Simulated alpha(t) of the locked hinge in the "

@@ -19,7 +19,7 @@
 3. **Store** each finished chunk atomically (:mod:`iadsim.sweep.store`).
 4. **Assemble** the :class:`xarray.Dataset` from all chunks (:mod:`iadsim.sweep.dataset`).
 
-JAX is imported only when something is computed.
+Importing this module imports JAX (the backend); :mod:`iadsim.sweep` and its spec do not.
 """
 
 from __future__ import annotations
@@ -33,12 +33,19 @@ from pathlib import Path
 
 import numpy as np
 
-from iadsim.backends import STATUSES, TERMINATIONS
-from iadsim.dynamics import STATE_NAMES
+from iadsim.analysis import modes as modes_module
+from iadsim.analysis.fast_fit import fit_many
+from iadsim.analysis.modes import linear_modes, matching_mode
+from iadsim.analysis.regime import classify_regime
+from iadsim.backends import jax_backend as jb
+from iadsim.backends.jax_backend import Structure
+from iadsim.dynamics import STATE_NAMES, flow_at_c
 from iadsim.errors import InputError
+from iadsim.simulate import equations_for
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep import history
+from iadsim.sweep.distributed import make_runner
 from iadsim.sweep.spec import SweepSpec, from_json
 from iadsim.sweep.store import ChunkStore, default_directory
 
@@ -80,13 +87,7 @@ class SweepSummary:
 
 
 def _structure(group):
-    from iadsim.backends.jax_backend import Structure
-
-    case = group.case
-    low, high = group.environment.atmosphere.altitude_range_m
-    return Structure(duration_s=float(case.duration_s), has_mach_stop=case.stop_mach is not None,
-                     has_alpha_stop=case.max_abs_alpha_deg is not None,
-                     has_altitude_range=math.isfinite(low) or math.isfinite(high))
+    return Structure.of(group.case, group.environment.atmosphere)
 
 
 def build_batch(spec: SweepSpec, indices):
@@ -97,9 +98,6 @@ def build_batch(spec: SweepSpec, indices):
     (batch, groups, where)
         ``where[i] = (group, position in group)`` of the i-th case.
     """
-    from iadsim.backends import jax_backend as jb
-    from iadsim.simulate import equations_for
-
     indices = np.asarray(indices, dtype=np.int64)
     found = sweep_cases.groups(spec, indices)
     structures = {_structure(group) for group in found}
@@ -125,8 +123,6 @@ def build_batch(spec: SweepSpec, indices):
 
 def plan_chunks(spec: SweepSpec) -> tuple[list[Chunk], np.ndarray]:
     """(chunks, spectral radius per case) for ``spec`` (see the module docstring)."""
-    from iadsim.backends import jax_backend as jb
-
     radius = np.empty(spec.size)
     for start in range(0, spec.size, PLAN_BLOCK):
         block = np.arange(start, min(start + PLAN_BLOCK, spec.size))
@@ -151,8 +147,6 @@ def plan_chunks(spec: SweepSpec) -> tuple[list[Chunk], np.ndarray]:
 
 
 def _final_mach(group, state) -> float:
-    from iadsim.dynamics import flow_at_c
-
     return float(flow_at_c(np.asarray(state), group.environment.atmosphere).mach)
 
 
@@ -160,9 +154,7 @@ def _chunk_fits(result, count: int) -> dict:
     """The eq-28 fit of every successful case of a chunk, by row: one call of
     :func:`iadsim.analysis.fast_fit.fit_many` (the reference fit, BLAS held to one thread:
     its bits do not depend on the process, so a chunk recomputed on resume is identical)."""
-    from iadsim.analysis.fast_fit import fit_many
-
-    rows = [row for row in range(count) if STATUSES[int(result.status[row])] == "success"]
+    rows = [row for row in range(count) if result.status_name(row) == "success"]
     return dict(zip(rows, fit_many(result.series(row) for row in rows), strict=True))
 
 
@@ -170,9 +162,6 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
                   fit) -> None:
     """Regime, linear modes at the initial condition and (with ``spec.fit``) the given
     eq-28 fit of one successful case, into ``out[row]``."""
-    from iadsim.analysis.modes import linear_modes, matching_mode
-    from iadsim.analysis.regime import classify_regime
-
     if fit is not None:
         for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s",
                      "r2"):
@@ -191,7 +180,7 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
         out["least_damped_decay_per_s"][row] = least.decay_per_s
         out["least_damped_omega_rad_s"][row] = least.omega_rad_s
         out["least_damped_mode_kind"][row] = least.kind
-    omega = _long_omega(fit) if fit is not None else math.nan
+    omega = fit.omega_long_rad_s if fit is not None else math.nan
     mode = None
     if math.isfinite(omega) and oscillating:
         mode = matching_mode(modes, omega)
@@ -220,16 +209,6 @@ def _motion_summary(time_s, alpha_deg, delta_theta_deg, out, row) -> None:
     out["max_abs_delta_theta_deg"][row] = float(np.max(np.abs(delta_theta_deg)))
 
 
-def _long_omega(fit) -> float:
-    """The fitted frequency of the mode ``b_long_per_s`` belongs to (NaN if none)."""
-    if not math.isfinite(fit.b_long_per_s):
-        return math.nan
-    for b, omega in ((fit.b1_per_s, fit.omega1_rad_s), (fit.b2_per_s, fit.omega2_rad_s)):
-        if b == fit.b_long_per_s:
-            return omega
-    return math.nan
-
-
 def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
     """Compute one chunk (the function workers run; arguments are plain data).
 
@@ -239,8 +218,6 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
         ``case_index``, every variable of :data:`iadsim.sweep.dataset.RESULTS` and the
         decimated histories (:mod:`iadsim.sweep.history`, arrays (cases, samples)).
     """
-    from iadsim.backends import jax_backend as jb
-
     spec = from_json(spec_json)
     chunk = Chunk.from_dict(chunk)
     cases = np.asarray(chunk.cases, dtype=np.int64)
@@ -260,8 +237,8 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
         group = found[group_index]
         for name in INTERFACE_NAMES:
             out[f"interface_{name}"][row] = getattr(group, name)[position]
-        termination = TERMINATIONS[int(result.termination[row])]
-        status = STATUSES[int(result.status[row])]
+        termination = result.termination_name(row)
+        status = result.status_name(row)
         out["termination"][row] = termination
         out["status"][row] = status
         out["message"][row] = result.message[row]
@@ -295,10 +272,6 @@ def linear_map(spec: SweepSpec) -> dict[str, np.ndarray]:
     eigenvalues are those of :func:`iadsim.analysis.modes.linear_modes`
     (:func:`iadsim.backends.jax_backend.modal_eigenvalues`).
     """
-    from iadsim.analysis import modes as modes_module
-    from iadsim.backends import jax_backend as jb
-    from iadsim.simulate import equations_for
-
     out = sweep_dataset.empty_results(spec.size, sweep_dataset.LINEAR_RESULTS)
     mode_values: list = [None] * spec.size
     for start in range(0, spec.size, PLAN_BLOCK):
@@ -332,11 +305,9 @@ def linear_map(spec: SweepSpec) -> dict[str, np.ndarray]:
 
 def _modes_from_eigenvalues(values) -> tuple[np.ndarray, np.ndarray]:
     """(decay, omega) of each mode: conjugate pairs once, sorted by frequency then decay,
-    with the thresholds of :func:`iadsim.analysis.modes.modes_of`."""
-    scale = max(float(np.max(np.abs(values))), 1.0)
-    keep = values[values.imag >= -1e-12 * scale]
-    omega = np.where(np.abs(keep.imag) <= 1e-12 * scale, 0.0, np.abs(keep.imag))
-    decay = keep.real
+    as :func:`iadsim.analysis.modes.modes_of` (:func:`iadsim.analysis.modes.mode_eigenvalues`)."""
+    _, kept = modes_module.mode_eigenvalues(values)
+    omega, decay = np.abs(kept.imag), kept.real
     order = np.lexsort((decay, omega))
     return decay[order], omega[order]
 
@@ -416,8 +387,6 @@ def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
 def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_workers, client,
                 runner, progress, stop_after_chunks):
     """:func:`run_sweep` of a chunked (not linear-only) spec, its store held."""
-    from iadsim.sweep.distributed import make_runner
-
     chunks, radius = _resolve_plan(spec, store)
     results: dict[int, dict] = {}
     done = store.completed() if store else set()
@@ -428,44 +397,61 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
         missing = missing[:stop_after_chunks]
     if progress:
         progress(resumed, spec.size)
-    computed = 0
+    computed, runner_name = 0, "none"
     if missing:
         own = runner is None
         if own:
             runner = make_runner(workers if len(missing) > 1 else 1, scheduler,
                                  cluster_workers, client)
         runner_name = runner.name
-        spec_json = spec.to_json()
-        submitted, chunk_of = [], {}
         try:
-            for chunk in missing:
-                handle = runner.submit(compute_chunk, spec_json, chunk.to_dict(),
-                                       radius[list(chunk.cases)])
-                submitted.append(handle)  # keeps the handles alive: their ids are the keys
-                chunk_of[id(handle)] = chunk
-            for handle, arrays in runner.as_completed(submitted):
-                chunk = chunk_of[id(handle)]
-                if store:
-                    store.write(chunk.index, arrays)
-                else:
-                    results[chunk.index] = arrays
-                computed += len(chunk.cases)
-                if progress:
-                    progress(resumed + computed, spec.size)
+            computed = _compute(spec, missing, radius, runner, store, results,
+                                progress and (lambda count: progress(resumed + count, spec.size)))
         except BaseException:
             if own:
                 runner.close(cancel=True)
             raise
         if own:
             runner.close()
-    else:
-        runner_name = "none"
     complete = resumed + computed == spec.size
     summary = dict(cases=spec.size, computed_cases=computed, resumed_cases=resumed,
                    chunks=len(chunks), runner=runner_name, complete=complete)
     if not complete:
         return None, SweepSummary(failures=-1, wall_time_s=time.perf_counter() - started,
                                   **summary)
+    dataset, failures = _assemble(spec, chunks, store, results)
+    if output is not None:
+        sweep_dataset.write_netcdf(dataset, output)
+    return dataset, SweepSummary(failures=failures, wall_time_s=time.perf_counter() - started,
+                                 **summary)
+
+
+def _compute(spec, missing, radius, runner, store, results, report) -> int:
+    """Run the ``missing`` chunks on ``runner``, each finished one into ``store`` (or
+    ``results``); ``report(cases computed so far)`` after each unless ``report`` is None.
+    Returns the cases computed."""
+    spec_json = spec.to_json()
+    submitted, chunk_of = [], {}
+    for chunk in missing:
+        handle = runner.submit(compute_chunk, spec_json, chunk.to_dict(),
+                               radius[list(chunk.cases)])
+        submitted.append(handle)  # keeps the handles alive: their ids are the keys
+        chunk_of[id(handle)] = chunk
+    computed = 0
+    for handle, arrays in runner.as_completed(submitted):
+        chunk = chunk_of[id(handle)]
+        if store:
+            store.write(chunk.index, arrays)
+        else:
+            results[chunk.index] = arrays
+        computed += len(chunk.cases)
+        if report:
+            report(computed)
+    return computed
+
+
+def _assemble(spec, chunks, store, results):
+    """(dataset, failed cases) from every chunk (stored, or in ``results``)."""
     arrays = sweep_dataset.empty_results(spec.size)
     histories = history.empty(spec.size)
     interface = {name: np.empty(spec.size) for name in INTERFACE_NAMES}
@@ -487,11 +473,7 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
     dataset = sweep_dataset.assemble(spec, arrays, interface,
                                      sweep_cases.describe_base(spec),
                                      extra=history.dataset_variables(histories, spec.shape))
-    failures = int(np.sum(arrays["status"] != "success"))
-    if output is not None:
-        sweep_dataset.write_netcdf(dataset, output)
-    return dataset, SweepSummary(failures=failures, wall_time_s=time.perf_counter() - started,
-                                 **summary)
+    return dataset, int(np.sum(arrays["status"] != "success"))
 
 
 def _run_linear(spec, output, progress, started):

@@ -1,7 +1,7 @@
 """Named presets: the paper's vehicle, environments and cases.  Nothing here is a default
 that applies silently: each is chosen by name."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from iadsim import atmosphere, checks, constants, nondim
 from iadsim.aero.linear import LinearAero
@@ -14,7 +14,7 @@ ENVIRONMENTS = ("mars", "mars-constant-density", "earth")
 CASES = ("free-flight", "constant-velocity")
 
 #: Gas constant and ratio of specific heats of each environment preset's air (used by a
-#: tabulated atmosphere given with temperatures): PHYSICS.md s.4 for Mars, US-1976 for Earth.
+#: tabulated atmosphere given with temperatures): docs/theory.md D4 for Mars, US-1976 for Earth.
 GAS_PROPERTIES = {
     "mars": {"gas_constant_j_kg_k": constants.MARS_GAS_CONSTANT_J_KG_K,
              "gamma": constants.MARS_GAMMA},
@@ -131,8 +131,6 @@ class Scenario:
 def paper_scenario(case_name: str, kappa_hat: float, eta_hat: float, cmq: str = "neutral",
                    *, gravity: bool | None = None, rigid: bool = False) -> Scenario:
     """The paper's vehicle in one of its two cases at (kappa_hat, eta_hat)."""
-    from dataclasses import replace
-
     case_ = case(case_name)
     if gravity is not None:
         case_ = replace(case_, gravity=gravity)

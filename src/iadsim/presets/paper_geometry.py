@@ -2,7 +2,7 @@
 
 The paper gives the shapes only in words (a 70 deg sphere-cone forebody; a scaled Mikulas &
 Bohon isotensoid whose flat front panel is not wetted) and Table 1's d, S.  The remaining
-parameters were fitted here, as PHYSICS.md section 3 describes (docs/aerodynamics.md):
+parameters were fitted here, as docs/theory.md D3 describes (docs/aerodynamics.md):
 
 Aeroshell
     70 deg sphere-cone, R = 2.25 m, nose radius 0.5 R = 1.125 m, shoulder radius
@@ -21,7 +21,7 @@ Flow
     consistent with Table 2's C_A + C_N,alpha = 1.8259 for the aeroshell.
 """
 
-from iadsim import checks, constants, presets
+from iadsim import checks, constants
 from iadsim.aero.geometry import DEFAULT_PANELS, Isotensoid, SphereCone
 from iadsim.aero.newtonian import (
     alpha_grid_deg,
@@ -30,11 +30,12 @@ from iadsim.aero.newtonian import (
     small_alpha_derivatives,
 )
 from iadsim.aero.tabulated import TabulatedAero
+from iadsim.presets import paper_aero
 
 BODIES = ("aeroshell", "iad")
 
 #: Flow condition at which Table 2 is reproduced: Mach and ratio of specific heats
-#: (PHYSICS.md s.3: C_p,max ~ 1.826 for gamma ~ 1.33 at Mach ~ 4.6).
+#: (docs/theory.md D3: C_p,max ~ 1.826 for gamma ~ 1.33 at Mach ~ 4.6).
 TABLE2_MACH = 4.6
 TABLE2_GAMMA = constants.MARS_GAMMA
 
@@ -75,7 +76,7 @@ def paper_geometry(body: str):
 
 def table2_values(body: str) -> dict[str, float]:
     """Table 2 of the paper for ``body``, with the stable (negative) C_mQ."""
-    model = presets.paper_aero(body, "stable")
+    model = paper_aero(body, "stable")
     return {
         "ca_max": model.ca_max,
         "cn_alpha_per_rad": model.cn_alpha_per_rad,
