@@ -13,12 +13,16 @@ import argparse
 import sys
 from pathlib import Path
 
+from iadsim.cli.sweep_cmd import _Progress
 from iadsim.errors import InputError
+from iadsim.montecarlo import spec as mc_spec
+from iadsim.montecarlo import statistics
+from iadsim.montecarlo.spec import SAMPLERS
+from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep.store import default_directory
 
 
 def register(commands) -> None:
-    from iadsim.montecarlo.spec import SAMPLERS
-
     parser = commands.add_parser(
         "montecarlo", help="Monte Carlo dispersions and global sensitivity (batched backend)",
         description="Sample the [[montecarlo.dispersion]] entries of SPEC (a run "
@@ -51,8 +55,6 @@ def register(commands) -> None:
 
 
 def spec_from_args(args: argparse.Namespace):
-    from iadsim.montecarlo import spec as mc_spec
-
     if not args.spec.is_file():
         raise InputError("spec", "be an existing TOML file", str(args.spec))
     if args.n is not None and args.n < 1:
@@ -62,10 +64,7 @@ def spec_from_args(args: argparse.Namespace):
 
 
 def run(args) -> int:
-    from iadsim.cli.sweep_cmd import _Progress
-    from iadsim.montecarlo import statistics
-    from iadsim.montecarlo.compute import run_with_summary
-    from iadsim.sweep.store import default_directory
+    from iadsim.montecarlo.compute import run_with_summary  # imports JAX: only when run
 
     if args.output.suffix != ".nc":
         raise InputError("--output", "end in .nc (NetCDF)", str(args.output))
@@ -102,12 +101,10 @@ def run(args) -> int:
         print(f"montecarlo: {summary.stop_message}")
     written = [str(args.output)]
     if args.csv:
-        from iadsim.sweep import dataset as sweep_dataset
-
         sweep_dataset.write_csv(dataset, args.csv)
         written.append(str(args.csv))
     if args.report:
-        from iadsim.montecarlo.report import write_report
+        from iadsim.montecarlo.report import write_report  # matplotlib: only for a report
 
         markdown, page = write_report(dataset, args.report, summary_stats)
         written += [str(markdown), str(page)]

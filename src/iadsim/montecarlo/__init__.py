@@ -11,21 +11,11 @@ does not import JAX.
 """
 
 from iadsim.montecarlo.distributions import DISTRIBUTIONS, Dispersion
+from iadsim.montecarlo.sampling import inputs_dataset, sample_values
 from iadsim.montecarlo.spec import SAMPLERS, MonteCarloSpec, StopRule, from_dict, load
 
-
-def sample_values(spec, n=None):
-    """See :func:`iadsim.montecarlo.sampling.sample_values`: {path: sampled values}."""
-    from iadsim.montecarlo.sampling import sample_values as _sample
-
-    return _sample(spec, n)
-
-
-def inputs_dataset(spec, n=None):
-    """See :func:`iadsim.montecarlo.sampling.inputs_dataset`: the sampled inputs alone."""
-    from iadsim.montecarlo.sampling import inputs_dataset as _inputs
-
-    return _inputs(spec, n)
+# The runs import JAX (through iadsim.sweep.run): loaded when called, so that reading and
+# checking a spec (the CLI's start-up) does not pay for it.
 
 
 def run(spec, n=None, output=None, **options):

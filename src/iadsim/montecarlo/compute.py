@@ -22,9 +22,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
+from iadsim import paths
 from iadsim.montecarlo import sampling, statistics
-from iadsim.montecarlo.spec import MonteCarloSpec
+from iadsim.montecarlo.spec import MonteCarloSpec, from_json
+from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep.run import run_sweep
+from iadsim.sweep.store import default_directory
 
 
 @dataclass(frozen=True)
@@ -71,9 +76,6 @@ def run_with_summary(spec: MonteCarloSpec, n: int | None = None,
     stop_after_chunks
         As for :func:`iadsim.sweep.run.run_sweep` (``progress(done, total)`` counts runs).
     """
-    from iadsim.sweep.run import run_sweep
-    from iadsim.sweep.store import default_directory
-
     started = time.perf_counter()
     n = spec.require_n(n)
     total = spec.runs(n)
@@ -126,8 +128,6 @@ def run_with_summary(spec: MonteCarloSpec, n: int | None = None,
                     runner=_runner(runner_names), complete=False)
     dataset = _finish(spec, n, _concatenate(parts), stop_message)
     if output is not None:
-        from iadsim.sweep import dataset as sweep_dataset
-
         sweep_dataset.write_netcdf(dataset, output)
     failures = int(np.sum(dataset["status"].values != "success"))
     return dataset, MonteCarloSummary(
@@ -152,8 +152,6 @@ def _as_runs(spec: MonteCarloSpec, dataset, start: int):
 
 
 def _concatenate(parts):
-    import xarray as xr
-
     if len(parts) == 1:
         return parts[0]
     return xr.concat(parts, dim="run", data_vars="all", coords="minimal",
@@ -187,9 +185,6 @@ def _finish(spec: MonteCarloSpec, n: int, dataset, stop_message: str):
 def run_configuration(dataset, run_index: int) -> dict:
     """The explicit run configuration (the tables ``iadsim simulate`` reads) of one run of a
     Monte Carlo dataset: the spec's configuration with the run's sampled values set."""
-    from iadsim import paths
-    from iadsim.montecarlo.spec import from_json
-
     spec = from_json(dataset.attrs["montecarlo_json"])
     values = {}
     for dispersion in spec.dispersions:

@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import stats
 
 from iadsim import checks
 from iadsim.errors import InputError
@@ -98,8 +99,6 @@ class Dispersion:
 
     def frozen(self):
         """The scipy.stats distribution (None for a choice)."""
-        from scipy import stats
-
         p = self.parameters
         if self.distribution == "normal":
             return stats.norm(loc=p["mean"], scale=p["sigma"])

@@ -17,10 +17,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from iadsim.montecarlo import sensitivity, statistics
 from iadsim.plotting import REGIME_STYLE
+from iadsim.reproduce.report import Section, write
 
 
 def _values(dataset, name):
@@ -108,16 +110,12 @@ def sobol_bars(ax, sobol: dict, output: str):
 def _save(figure, path: Path) -> Path:
     figure.tight_layout()
     figure.savefig(path, dpi=110)
-    import matplotlib.pyplot as plt
-
     plt.close(figure)
     return path
 
 
 def write_figures(dataset, directory: Path, summary: dict) -> list[tuple[str, str]]:
     """The figures as PNG files in ``directory``: [(file name, caption), ...]."""
-    import matplotlib.pyplot as plt
-
     directory.mkdir(parents=True, exist_ok=True)
     inputs = [p.strip() for p in str(dataset.attrs["dispersed_paths"]).split(",")]
     shown = inputs + ["max_abs_alpha_deg", "final_amplitude_deg"]
@@ -160,8 +158,6 @@ def _fmt(value, digits: int = 4) -> str:
 
 def sections(dataset, summary: dict, figures: list) -> list:
     """The report's sections (:class:`iadsim.reproduce.report.Section`)."""
-    from iadsim.reproduce.report import Section
-
     spec = json.loads(dataset.attrs["montecarlo_json"])["montecarlo"]
     inputs = Section("Dispersions", [
         f"{dataset.attrs['runs']} runs of the {dataset.attrs.get('case', '')} case, sampler "
@@ -214,8 +210,6 @@ def _stats(values) -> list[str]:
 
 def write_report(dataset, directory: Path | str, summary: dict | None = None):
     """Figures, ``report.md`` and ``report.html`` in ``directory``; returns (md, html)."""
-    from iadsim.reproduce.report import write
-
     directory = Path(directory)
     summary = statistics.summarise(dataset) if summary is None else summary
     figures = write_figures(dataset, directory, summary)

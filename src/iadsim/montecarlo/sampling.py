@@ -24,10 +24,13 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import xarray as xr
+from SALib.sample import sobol as saltelli
 from scipy import stats
 from scipy.stats import qmc
 
 from iadsim.errors import InputError
+from iadsim.sweep.spec import parameter_attributes
 
 
 def unit_points(sampler: str, runs: int, dimension: int, seed: int,
@@ -44,8 +47,6 @@ def unit_points(sampler: str, runs: int, dimension: int, seed: int,
             warnings.filterwarnings("ignore", message=".*balance properties.*")
             return engine.random(runs)
     if sampler == "saltelli":
-        from SALib.sample import sobol as saltelli
-
         problem = {"num_vars": dimension, "names": [f"x{i}" for i in range(dimension)],
                    "bounds": [[0.0, 1.0]] * dimension}
         with warnings.catch_warnings():
@@ -108,8 +109,6 @@ def inputs_dataset(spec, n: int | None = None):
     """The sampled inputs as an :class:`xarray.Dataset` over ``run`` (what a Monte Carlo
     dataset holds, without running anything): a variable per dispersed path, with its
     distribution in the attributes."""
-    import xarray as xr
-
     values = sample_values(spec, n)
     runs = next(iter(values.values())).size
     data = {}
@@ -124,8 +123,6 @@ def inputs_dataset(spec, n: int | None = None):
 
 
 def input_attributes(dispersion) -> dict:
-    from iadsim.sweep.spec import parameter_attributes
-
     return {**parameter_attributes(dispersion.path),
             "distribution": dispersion.describe(), "dispersed": 1}
 

@@ -21,6 +21,7 @@ import math
 import warnings
 
 import numpy as np
+from SALib.analyze import sobol
 from scipy import stats
 
 from iadsim.errors import InputError
@@ -42,8 +43,6 @@ def sobol_indices(values, names, base: int, seed: int, confidence: float = 0.95,
     base
         N.
     """
-    from SALib.analyze import sobol
-
     values = np.asarray(values, dtype=float)
     dimension = len(names)
     if values.size != base * (dimension + 2):

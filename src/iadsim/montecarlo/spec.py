@@ -42,11 +42,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
 from iadsim import __version__, checks, config, paths
 from iadsim.backends import BackendOptions
 from iadsim.errors import InputError
-from iadsim.montecarlo import distributions
+from iadsim.montecarlo import distributions, sampling
 from iadsim.montecarlo.distributions import Dispersion
 from iadsim.sweep import spec as sweep_spec
 
@@ -185,8 +186,6 @@ class MonteCarloSpec:
                                  "(the design is used whole)", "given")
         # The run configuration at the first sample, read as simulate reads it (and the
         # interface rules of a sweep).
-        from iadsim.montecarlo import sampling
-
         self.sweep_spec(sampling.sample_values(self, 1, runs=1))
 
     def _validate_correlations(self, dispersed: set) -> None:
@@ -273,8 +272,6 @@ class MonteCarloSpec:
         return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
 
     def to_toml(self) -> str:
-        import tomli_w
-
         return tomli_w.dumps(self.to_dict())
 
     def content_hash(self) -> str:
