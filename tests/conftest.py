@@ -33,7 +33,26 @@ def pytest_addoption(parser):
     parser.addoption("--run-slow", action="store_true", help="run the long studies")
 
 
+#: The longest files (most of their time is compiling batch programs), run first: xdist
+#: hands out whole files (``--dist loadfile``) in collection order, so the two workers then
+#: finish together instead of one waiting on the last long file.
+LONGEST_FIRST = (
+    "integration/test_reproduce.py", "validation/test_jax_vs_scipy.py",
+    "integration/test_reproduce_failed.py", "integration/test_any_vehicle_sweeps.py",
+    "integration/test_interruption.py", "integration/test_sweep.py",
+    "integration/test_reproducibility.py", "integration/test_distributed_faults.py",
+    "integration/test_sweep_history.py", "validation/test_rigid_body.py",
+)
+
+
+def _rank(item) -> int:
+    path = item.path.as_posix()
+    return next((i for i, name in enumerate(LONGEST_FIRST) if path.endswith(name)),
+                len(LONGEST_FIRST))
+
+
 def pytest_collection_modifyitems(config, items):
+    items.sort(key=_rank)  # stable: the order within a file and among the rest is kept
     if config.getoption("--run-slow"):
         return
     skip = pytest.mark.skip(reason="slow study: use --run-slow")

@@ -92,7 +92,11 @@ class BackendOptions:
     Notes
     -----
     The defaults keep the largest |alpha| difference from the SciPy reference (LSODA,
-    rtol 1e-8, atol 1e-10) below ~5e-4 deg over the paper's map (tests/validation).
+    rtol 1e-8, atol 1e-10) below 5e-4 deg times the growth of the motion, max |alpha| /
+    |alpha(0)| (at least 1), over the paper's map (tests/validation): 5e-4 deg where the
+    motion decays; a growing oscillation carries the relative error along with its
+    amplitude (1.4e-3 deg at kappa_hat 3, eta_hat 1, unstable C_mQ, free flight, which grows
+    to the 30 deg stop).
     """
 
     solver: str = "auto"

@@ -57,12 +57,17 @@ def environment():
     return {**os.environ, "OPENBLAS_NUM_THREADS": "1", "JAX_PLATFORMS": "cpu"}
 
 
-def interactive_sigint():
-    """In the child before exec: SIGINT as in a terminal's foreground job.  A process
-    started with SIGINT ignored keeps ignoring it (POSIX; CPython then installs no
-    KeyboardInterrupt handler), and a test worker may have inherited or set SIG_IGN
-    (another test's cluster or pool), which let the sweep run to the end."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+#: Runs argv[1:] (exec: same process) with SIGINT as in a terminal's foreground job.  A
+#: process started with SIGINT ignored keeps ignoring it (POSIX; CPython then installs no
+#: KeyboardInterrupt handler), and a test worker may have inherited or set SIG_IGN (another
+#: test's cluster or pool), which let the sweep run to the end.  (A ``preexec_fn`` would do
+#: the same after a fork of this multithreaded JAX process.)
+DEFAULT_SIGINT = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+                  "os.execv(sys.argv[1], sys.argv[1:])")
+
+
+def interactive(command):
+    return [sys.executable, "-c", DEFAULT_SIGINT, *command]
 
 
 def chunk_files(output):
@@ -81,9 +86,9 @@ def fingerprint(paths):
 
 
 def kill_part_way(command, output, sig=signal.SIGKILL):
-    process = subprocess.Popen(command, env=environment(), stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, start_new_session=True,
-                               preexec_fn=interactive_sigint)
+    process = subprocess.Popen(interactive(command), env=environment(),
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               start_new_session=True)
     deadline = time.monotonic() + START_TIMEOUT_S
     try:
         while len(chunk_files(output)) < KILL_AFTER_CHUNKS:
@@ -155,9 +160,9 @@ def test_ctrl_c_keeps_the_finished_chunks_and_says_so(tmp_path):
     spec_path.write_text(SPEC_TOML)
     output = tmp_path / "sweep.nc"
     command = sweep_command(spec_path, output, workers=2)
-    process = subprocess.Popen(command, env=environment(), stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, start_new_session=True,
-                               preexec_fn=interactive_sigint)
+    process = subprocess.Popen(interactive(command), env=environment(),
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               start_new_session=True)
     deadline = time.monotonic() + START_TIMEOUT_S
     while len(chunk_files(output)) < KILL_AFTER_CHUNKS:
         assert process.poll() is None, process.stderr.read().decode()

@@ -64,17 +64,22 @@ def test_fitted_frequency_is_the_pitch_mode_frequency(constant_velocity):
     assert long_omega == pytest.approx(pitch[0].omega_rad_s, rel=1e-3)
 
 
-def test_fit_second_mode_is_an_eigenvalue_when_present(constant_velocity):
+#: The points of POINTS whose fit has an oscillatory second mode (at the others it is a
+#: real exponential, or a transient gone in a fraction of its period: at kappa_hat 1.25,
+#: -43 + 0.85i 1/s fitted for the -40 + 10.6i hinge root).
+SECOND_MODE_POINTS = [(3.0, 0.05), (0.1, 0.5), (0.001, 2.0)]
+
+
+@pytest.mark.parametrize("constant_velocity", SECOND_MODE_POINTS, indirect=True,
+                         ids=lambda p: f"k{p[0]:.3g}-e{p[1]:.3g}")
+def test_fit_second_mode_is_an_eigenvalue(constant_velocity):
     # the short-period component the paper's eq 28 allows for: the hinge mode.  (An
     # aperiodic second component is a blend of the two overdamped hinge roots, which a
     # single real exponential cannot separate, so only oscillatory ones are compared.)
     _, trajectory, fit, modes = constant_velocity
     other = (fit.b2_per_s, fit.omega2_rad_s) if fit.b1_per_s == fit.b_long_per_s \
         else (fit.b1_per_s, fit.omega1_rad_s)
-    if fit.n_modes < 2 or not is_oscillatory(*other, trajectory.final_time_s):
-        # a real exponential, or a transient gone in a fraction of its period (at
-        # kappa_hat 1.25: -43 + 0.85i 1/s fitted for the -40 + 10.6i hinge root)
-        pytest.skip("no oscillatory second mode in the fit")
+    assert fit.n_modes == 2 and is_oscillatory(*other, trajectory.final_time_s)
     nearest = min(modes, key=lambda m: abs(complex(m.decay_per_s - other[0],
                                                    m.omega_rad_s - other[1])))
     assert nearest.kind == "relative"
