@@ -82,7 +82,10 @@ class Batch:
                      alpha_limit_rad=self.alpha_limit_rad[index], structure=self.structure)
 
     def padded(self) -> Batch:
-        """This batch at :func:`program_size`, padded with copies of its last case."""
+        """This batch at :func:`program_size`, padded with copies of its last case (itself
+        when already that size)."""
+        if program_size(self.size) == self.size:
+            return self
         return self.take(padding_rows(self.size))
 
 

@@ -37,17 +37,18 @@ def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:
     """d(dy/dt)/dy (n, 8, 8) by forward-mode AD of the vector field, at states ``y`` (n, 8)
     (computed for :func:`~iadsim.backends.batches.program_size` rows, padded with the
     last one, so few sizes compile)."""
-    y = np.asarray(y, dtype=float)
+    return np.asarray(_padded_jacobians(eom, np.asarray(y, dtype=float)))[:len(y)]
+
+
+def _padded_jacobians(eom, y):
     rows = padding_rows(y.shape[0])
     eom = jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[rows], eom)
-    return np.asarray(_jacobians(eom, jnp.asarray(y[rows])))[:y.shape[0]]
+    return _jacobians(eom, jnp.asarray(y[rows]))
 
 
 def spectral_radius(batch: Batch) -> np.ndarray:
     """Largest |eigenvalue| of the Jacobian at each case's initial state [1/s]."""
-    rows = padding_rows(batch.size)
-    matrices = jacobians(batch.eom, batch.y0)[rows]
-    values = np.asarray(_eigenvalues(jnp.asarray(matrices)))[:batch.size]
+    values = np.asarray(_eigenvalues(_padded_jacobians(batch.eom, batch.y0)))[:batch.size]
     return np.max(np.abs(values), axis=1)
 
 

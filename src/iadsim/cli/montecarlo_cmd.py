@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from iadsim.cli.sweep_cmd import _Progress
+from iadsim.cli.sweep_cmd import _Progress, check_output_and_runner, runner_description
 from iadsim.errors import InputError
 from iadsim.montecarlo import spec as mc_spec
 from iadsim.montecarlo import statistics
@@ -66,19 +66,10 @@ def spec_from_args(args: argparse.Namespace):
 def run(args) -> int:
     from iadsim.montecarlo.compute import run_with_summary  # imports JAX: only when run
 
-    if args.output.suffix != ".nc":
-        raise InputError("--output", "end in .nc (NetCDF)", str(args.output))
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", "be >= 1", args.workers)
-    if args.local_cluster is not None and args.local_cluster < 1:
-        raise InputError("--local-cluster", "be >= 1", args.local_cluster)
-    if args.scheduler and args.local_cluster:
-        raise InputError("--scheduler", "not be combined with --local-cluster", args.scheduler)
+    check_output_and_runner(args)
     spec = spec_from_args(args)
     total = spec.runs()
-    where = (f"dask scheduler {args.scheduler}" if args.scheduler else
-             f"dask LocalCluster of {args.local_cluster}" if args.local_cluster else
-             f"{args.workers} local process(es)" if args.workers else "local processes")
+    where = runner_description(args)
     print(f"montecarlo: {total} runs over {', '.join(spec.paths)} ({spec.sampler}, seed "
           f"{spec.seed}; {where}; spec {spec.content_hash()})", file=sys.stderr)
     progress = _Progress(enabled=not args.no_progress, unit="run", desc="montecarlo")

@@ -173,9 +173,9 @@ class _Progress:
             self.bar.close()
 
 
-def run(args) -> int:
-    from iadsim.sweep.run import run_sweep  # imports JAX: see iadsim.cli
-
+def check_output_and_runner(args: argparse.Namespace) -> None:
+    """The checks of ``-o`` (NetCDF) and of where chunks run (``--workers``,
+    ``--scheduler``, ``--local-cluster``), shared by ``sweep`` and ``montecarlo``."""
     if args.output.suffix != ".nc":
         raise InputError("--output", "end in .nc (NetCDF)", str(args.output))
     if args.workers is not None and args.workers < 1:
@@ -184,11 +184,22 @@ def run(args) -> int:
         raise InputError("--local-cluster", "be >= 1", args.local_cluster)
     if args.scheduler and args.local_cluster:
         raise InputError("--scheduler", "not be combined with --local-cluster", args.scheduler)
+
+
+def runner_description(args: argparse.Namespace) -> str:
+    """Where the chunks run, in words (for the start-up line)."""
+    return (f"dask scheduler {args.scheduler}" if args.scheduler else
+            f"dask LocalCluster of {args.local_cluster}" if args.local_cluster else
+            f"{args.workers} local process(es)" if args.workers else "local processes")
+
+
+def run(args) -> int:
+    from iadsim.sweep.run import run_sweep  # imports JAX: see iadsim.cli
+
+    check_output_and_runner(args)
     spec = spec_from_args(args)
     progress = _Progress(enabled=not args.no_progress)
-    where = (f"dask scheduler {args.scheduler}" if args.scheduler else
-             f"dask LocalCluster of {args.local_cluster}" if args.local_cluster else
-             f"{args.workers} local process(es)" if args.workers else "local processes")
+    where = runner_description(args)
     print(f"sweep: {spec.size} {spec.case_name} cases over {', '.join(spec.dims) or 'one point'} "
           f"({where}; spec {spec.content_hash()})", file=sys.stderr)
     try:
