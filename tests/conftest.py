@@ -1,6 +1,7 @@
 import os
 import shutil
 import tempfile
+from pathlib import Path
 
 import matplotlib
 import numpy as np
@@ -23,6 +24,18 @@ if _OWNS_CACHE:
     os.environ[SUITE_CACHE] = tempfile.mkdtemp(prefix="iadsim-suite-cache-")
 os.environ["IADSIM_CACHE_DIR"] = os.environ[SUITE_CACHE]
 
+from iadsim.stored_runs import stored_runs  # noqa: E402 -- after the environment (no JAX)
+
+
+@pytest.fixture(scope="module")
+def suite_stored_runs():
+    """SciPy single runs shared across the suite's physics tests (``iadsim.stored_runs``, in
+    the suite's cache folder): a run of the same inputs and package source is integrated by
+    the first test module that makes it and read back by the others.  Not for tests that
+    patch the integrator (a stored run would bypass the patch)."""
+    with stored_runs(Path(os.environ[SUITE_CACHE]) / "runs") as folder:
+        yield folder
+
 
 def pytest_unconfigure(config):
     if _OWNS_CACHE and not hasattr(config, "workerinput"):
@@ -38,7 +51,7 @@ def pytest_addoption(parser):
 #: finish together instead of one waiting on the last long file.
 LONGEST_FIRST = (
     "integration/test_reproduce.py", "validation/test_jax_vs_scipy.py",
-    "integration/test_reproduce_failed.py", "integration/test_any_vehicle_sweeps.py",
+    "integration/test_any_vehicle_sweeps.py",
     "integration/test_interruption.py", "integration/test_sweep.py",
     "integration/test_reproducibility.py", "integration/test_distributed_faults.py",
     "integration/test_sweep_history.py", "validation/test_rigid_body.py",

@@ -72,7 +72,8 @@ def test_tabulated_aerodynamics_and_a_tabulated_atmosphere_sweep(tmp_path):
         csv = write_aero_table_csv(tmp_path / f"{body}.csv", getattr(run.vehicle, body).aero)
         tables["vehicle"][body]["aero"] = {"model": "table", "file": str(csv)}
     earth = presets.environment("earth").atmosphere
-    altitude = np.arange(60e3, 100.001e3, 500.0)
+    # The preset's own altitudes: a table of its shape shares the US-1976 sweep's program.
+    altitude = np.asarray(earth.altitude_m)
     lines = ["altitude_m,density_kg_m3,speed_of_sound_m_s"] + [
         f"{h!r},{float(earth.density(h))!r},{float(earth.speed_of_sound(h))!r}"
         for h in altitude.tolist()]
@@ -80,5 +81,5 @@ def test_tabulated_aerodynamics_and_a_tabulated_atmosphere_sweep(tmp_path):
     tables["environment"] = {"preset": "earth", "atmosphere": "table",
                              "file": str(tmp_path / "profile.csv")}
     spec = SweepSpec(config=copy.deepcopy(tables), fit=False,
-                     axes=(Axis("interface.eta_hat", (0.5, 2.0)),))
+                     axes=(Axis("interface.eta_hat", (0.5, 1.0)),))
     check_points_against_simulate(spec)

@@ -13,6 +13,8 @@ from iadsim import config, presets, simulate
 from iadsim.aero.tabulated import TabulatedAero
 from iadsim.presets.paper_geometry import paper_newtonian_aero
 
+pytestmark = pytest.mark.usefixtures("suite_stored_runs")  # the paper runs recur elsewhere
+
 CASES = [(3.0, 2.0), (1000.0, 2.0), (3.0, 0.05), (0.001, 2.0)]
 
 

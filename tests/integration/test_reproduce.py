@@ -1,9 +1,11 @@
 """``iadsim reproduce --quick`` end to end: the report references only real PNG files,
 every claim row carries evidence, a verdict and its reason, the exit status follows the
-verdicts, and every map of report.html is interactive in a real browser."""
+verdicts, every map of report.html is interactive in a real browser, and a reproduction
+whose sweeps all fail leaves the map claims undetermined."""
 
 import json
 import re
+import shutil
 
 import numpy as np
 import pytest
@@ -103,3 +105,38 @@ def test_every_map_is_interactive_in_a_browser(reproduced, report_page, check_to
         check_history(report_page.click(explorer, row, column), cell,
                       float(np.nanmax(dataset["history_time_s"])))
     report_page.assert_clean()
+
+
+#: Ten steps per output segment: no case of the paper's maps gets through its first one
+#: (one explicit solver for all: the stiff cases fail the same way, with one program less).
+FAILING = ["--solver-option", "max_steps=10", "--solver-option", "solver=tsit5"]
+#: The claims measured on the maps (the others use single runs and the validation table).
+MAP_CLAIMS = {"stiff_constant_velocity", "stiff_free_flight", "moderate_stable",
+              "soft_diverges_in_free_flight_only", "stable_cmq_removes_instability",
+              "unstable_cmq_lowers_boundary", "divergence_boundary_unchanged",
+              "gravity_negligible"}
+
+
+def test_failed_sweeps_leave_the_map_claims_undetermined(quick_run, tmp_path, capsys):
+    """A reproduction whose sweeps all fail (a solver step limit no case can meet): the map
+    claims are undetermined, say why, and ``iadsim reproduce`` exits 1 naming them.  Its
+    single runs (SciPy, not the sweeps' solver) are read back from the quick run's store."""
+    shutil.copytree(quick_run[0] / "data" / "runs", tmp_path / "data" / "runs")
+    code = main(["reproduce", "--quick", "--no-progress", *FAILING, "-o", str(tmp_path)])
+    printed = capsys.readouterr().out
+    assert code == 1
+    for path in (tmp_path / "data").glob("*.nc"):
+        status = sweep_dataset.read(path)["status"].values
+        assert np.all(status == "failed"), path.name
+    claims = {c["name"]: c for c in json.loads((tmp_path / "data" / "claims.json").read_text())}
+    markdown = (tmp_path / "report.md").read_text()
+    for name in MAP_CLAIMS:
+        claim = claims[name]
+        assert claim["verdict"] == "undetermined", claim
+        assert claim["reason"].startswith("too few valid: "), claim
+        assert "failed" in claim["reason"]
+        assert f"undetermined: {name}: too few valid" in printed
+        assert f"{name} is undetermined (too few valid" in markdown
+    # the single runs do not use the sweeps' solver: their claims are still decided
+    for name in set(claims) - MAP_CLAIMS:
+        assert claims[name]["verdict"] != "undetermined", claims[name]

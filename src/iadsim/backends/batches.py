@@ -26,7 +26,9 @@ from iadsim.trajectory import History, past_last_sample
 
 @dataclass(frozen=True)
 class Structure:
-    """The static part of a batch: one compiled program per structure and solver."""
+    """What a batch's cases share: the duration and the stop rules (the rules shape the
+    compiled program; the duration only its segment table, see
+    :func:`iadsim.backends.segments.segment_capacity`)."""
 
     duration_s: float
     has_mach_stop: bool
@@ -94,7 +96,8 @@ def program_size(count: int) -> int:
 
     Batches are padded with copies of their last case (which stop with it, so they add no
     segment and no event), so a sweep's partial chunks, small sweeps and single JAX runs
-    reuse a few programs instead of compiling one per batch size.
+    reuse a few programs instead of compiling one per batch size.  (No larger minimum: a
+    stiff single case padded to 8 rows ran 5.5 times longer, 13.8 s instead of 2.5 s.)
     """
     return 1 << max(int(count) - 1, 0).bit_length()
 

@@ -16,16 +16,19 @@ NaN, which the backend reports as a failed case; with ``throw=False`` diffrax ra
 nothing anyway).  A program that still cannot be exported is compiled in-process as before.
 
 The folder is ``$IADSIM_CACHE_DIR`` or ``~/.cache/iadsim``; ``IADSIM_CACHE_DIR=off`` turns
-both caches off.  Entries are written atomically (temporary file, then ``os.replace``), so
-two workers exporting the same program at once leave one whole entry.  :func:`enable`
-(called by the backend) configures JAX's cache.
+both caches off.  Entries are written atomically (temporary file, then ``os.replace``), and
+one process at a time exports and compiles a given program (an advisory ``flock`` on a
+lock file beside the entry): sweep workers that start together compile it once, the others
+load it.  :func:`enable` (called by the backend) configures JAX's cache.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import os
 import tempfile
+from contextlib import contextmanager
 from importlib.metadata import version
 from pathlib import Path
 
@@ -81,26 +84,55 @@ def exported(name: str, function, specs, *settings):
 
     Returns
     -------
-    A callable with ``function``'s signature: the deserialised program, or
-    ``jax.jit(function)`` when the cache is off or the program cannot be exported.
+    A callable with ``function``'s signature: the deserialised program compiled for
+    ``specs``, or ``jax.jit(function)`` when the cache is off or the program cannot be
+    exported.
     """
     folder = directory()
     if folder is None:
         return jax.jit(function)
     specs = tuple(specs)
     path = folder / "programs" / f"{name}-{key(name, settings, specs)}.bin"
-    if path.exists():
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # One process at a time exports and compiles a program: the others wait, then load the
+    # exported program and XLA's cached compilation instead of compiling it again at once.
+    with _locked(path.with_suffix(".lock")):
+        program = _load(path) or _export(path, function, specs)
+        if program is None:  # cannot be exported: compiled in this process
+            return jax.jit(function)
+        return jax.jit(program.call).lower(*specs).compile()
+
+
+@contextmanager
+def _locked(path: Path):
+    """An exclusive advisory lock on ``path`` (created if missing) while the block runs."""
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
         try:
-            return jax.jit(export.deserialize(bytearray(path.read_bytes())).call)
-        except Exception:  # noqa: BLE001 -- a damaged or foreign entry: export it again
-            path.unlink(missing_ok=True)
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _load(path: Path):
+    """The exported program stored at ``path``, or None (missing, damaged or foreign)."""
+    if not path.exists():
+        return None
+    try:
+        return export.deserialize(bytearray(path.read_bytes()))
+    except Exception:  # noqa: BLE001 -- a damaged or foreign entry: export it again
+        path.unlink(missing_ok=True)
+        return None
+
+
+def _export(path: Path, function, specs):
+    """``function`` exported and stored at ``path``; None if it cannot be exported."""
     try:
         program = export.export(jax.jit(function))(*specs)
-        data = program.serialize()
-    except NotImplementedError:  # e.g. host callbacks: compile in this process
-        return jax.jit(function)
-    _write_atomic(path, data)
-    return jax.jit(program.call)
+    except NotImplementedError:  # e.g. host callbacks
+        return None
+    _write_atomic(path, program.serialize())
+    return program
 
 
 def _write_atomic(path: Path, data: bytes) -> None:

@@ -15,6 +15,7 @@ from iadsim.backends import jax_config  # noqa: F401 -- first: float64 before di
 
 # isort: split
 
+import dataclasses
 from functools import lru_cache
 
 import diffrax
@@ -27,12 +28,12 @@ from optimistix._solver.bisection import _BisectionState
 
 from iadsim import checks
 from iadsim.backends import program_cache
-from iadsim.backends.batches import Batch, BatchResult, Structure
+from iadsim.backends.batches import Batch, BatchResult
 from iadsim.backends.jax_linalg import XP
 from iadsim.backends.rodas4 import Rodas4
 from iadsim.constants import DEG
 from iadsim.solver_options import EXPLICIT, IMPLICIT, BackendOptions, output_times
-from iadsim.stop_rules import TERMINATIONS
+from iadsim.stop_rules import TERMINATIONS, StopRules
 
 
 def _vector_field(t, y, args):
@@ -53,13 +54,9 @@ def _solver(name: str, options: BackendOptions):
     return implicit(root_finder=root_finder)
 
 
-def _stop_margins(y, args, structure: Structure):
+def _stop_margins(y, args, stop_rules: StopRules):
     """The margins of :mod:`iadsim.stop_rules` (args: eom, stop_mach, alpha_limit, ...)."""
-    return jnp.stack(structure.stop_rules.margins(y, args[0].atmosphere, args[1], args[2], XP))
-
-
-def _stop_codes(structure: Structure) -> list[int]:
-    return list(structure.stop_rules.codes)
+    return jnp.stack(stop_rules.margins(y, args[0].atmosphere, args[1], args[2], XP))
 
 
 def _save_angles(t, y, args):
@@ -92,6 +89,27 @@ def segment_table(duration_s: float, samples_per_s: float):
     return times, starts, ends, saves
 
 
+#: Fewest segments a program holds (16 x 64 points: 5 s at 200 samples/s).
+MIN_SEGMENT_CAPACITY = 16
+
+
+def segment_capacity(count: int) -> int:
+    """The number of segments a program is compiled for: ``count`` rounded up to a power of
+    two, at least :data:`MIN_SEGMENT_CAPACITY`.
+
+    The segment table is an input of the program, not a constant in it, so runs of any
+    duration and output rate whose segments fit share one program.
+    """
+    return max(MIN_SEGMENT_CAPACITY, 1 << max(int(count) - 1, 0).bit_length())
+
+
+def _padded_table(starts, ends, saves, capacity: int):
+    """The segment table filled up to ``capacity`` rows with copies of its last segment
+    (never integrated: the loop stops at the table's own length)."""
+    rows = np.minimum(np.arange(capacity), starts.size - 1)
+    return starts[rows], ends[rows], saves[rows]
+
+
 class _BracketBisection(optx.Bisection):
     """Bisection that reads the crossing's direction from the bracket ends.
 
@@ -110,7 +128,7 @@ class _BracketBisection(optx.Bisection):
                                error=jnp.array(jnp.inf, f_struct.dtype))
 
 
-def _event(structure: Structure):
+def _event(stop_rules: StopRules):
     """One diffrax event for all stop rules: the largest margin crossing zero upwards.
 
     All margins start negative (the case validates its initial state), so the first rule
@@ -119,11 +137,11 @@ def _event(structure: Structure):
     the step's dense output: the step brackets it, and unlike Newton's method bisection
     cannot wander off on |alpha'| (kinked at zero) when the IAD swings fast.
     """
-    if not _stop_codes(structure):
+    if not stop_rules.codes:
         return None
 
     def cond_fn(t, y, args, **kwargs):
-        return jnp.max(_stop_margins(y, args, structure))
+        return jnp.max(_stop_margins(y, args, stop_rules))
 
     return diffrax.Event(cond_fn=cond_fn, direction=True,
                          root_finder=_BracketBisection(rtol=1e-12, atol=1e-12))
@@ -146,15 +164,15 @@ def segment_result(code, t_end, t1, finite_slope):
     return jnp.where(arrived, results.successful._value, code)
 
 
-def _segment_solve(structure: Structure, solver_name: str, options: BackendOptions):
+def _segment_solve(stop_rules: StopRules, solver_name: str, options: BackendOptions):
     """The solve of one case over one output segment, as :func:`_compiled` vmaps it.
 
     Returns the saved angles, the end time and state, the stop rule that fired (its
     :data:`TERMINATIONS` code, 0 for none), the corrected result code (:func:`segment_result`)
     and the step counts.
     """
-    event = _event(structure)
-    stop_codes = jnp.asarray(_stop_codes(structure) or [0])
+    event = _event(stop_rules)
+    stop_codes = jnp.asarray(list(stop_rules.codes) or [0])
     solver = _solver(solver_name, options)
     gains = ({"pcoeff": options.implicit_pcoeff, "icoeff": options.implicit_icoeff}
              if solver_name in IMPLICIT else {})
@@ -173,7 +191,7 @@ def _segment_solve(structure: Structure, solver_name: str, options: BackendOptio
         if event is None:
             which = jnp.asarray(0)
         else:
-            reason = stop_codes[jnp.argmax(_stop_margins(sol.ys[1][0], args, structure))]
+            reason = stop_codes[jnp.argmax(_stop_margins(sol.ys[1][0], args, stop_rules))]
             which = jnp.where(jnp.asarray(sol.event_mask), reason, 0)
         slope = _vector_field(sol.ts[1][0], sol.ys[1][0], args)
         result = segment_result(sol.result._value, sol.ts[1][0], t1,
@@ -235,9 +253,24 @@ _EVENT_OCCURRED = diffrax.RESULTS.event_occurred._value
 _FAILURE = TERMINATIONS.index("solver-failure")
 
 
+def program_options(options: BackendOptions, solver_name: str) -> BackendOptions:
+    """``options`` with the fields that do not shape ``solver_name``'s program set to their
+    defaults: the solver selection, the output rate (the segment table is an input) and,
+    for solvers other than the implicit ones, the PI gains.  Programs are cached by this."""
+    defaults = BackendOptions()
+    kept = {"solver": defaults.solver, "soft_solver": defaults.soft_solver,
+            "stiff_solver": defaults.stiff_solver, "samples_per_s": defaults.samples_per_s,
+            "stiff_radius_per_s": defaults.stiff_radius_per_s}
+    if solver_name not in IMPLICIT:
+        kept.update(implicit_pcoeff=defaults.implicit_pcoeff,
+                    implicit_icoeff=defaults.implicit_icoeff)
+    return dataclasses.replace(options, **kept)
+
+
 @lru_cache(maxsize=16)
-def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
-    """One jitted solve of a whole batch per (structure, solver, options).
+def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptions):
+    """One jitted solve of a whole batch per (stop rules, segment capacity, solver,
+    :func:`program_options`).
 
     Notes
     -----
@@ -247,18 +280,18 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
     segments of :data:`SEGMENT_POINTS` points: an unbatched ``lax.while_loop`` over
     segments (its output buffer is updated in place) calls the vmapped ``diffeqsolve`` of
     each segment (:func:`_segment_solve`), carrying the state and the step size
-    (:func:`_advance`), until every case has stopped.  Each case's steps depend on its own
-    state only; a case's result can still differ in the last bit with the other cases of
-    its batch (diffrax evaluates the dense output at a segment end when any case of the
-    batch had an event there), so sweeps fix the batch composition from the spec.
+    (:func:`_advance`), until every case has stopped or the table's ``n_segments`` are
+    done.  The table (:func:`segment_table`, padded to ``capacity`` rows) is an argument,
+    so the duration and the output rate do not shape the program.  Each case's steps
+    depend on its own state only; a case's result can still differ in the last bit with
+    the other cases of its batch (diffrax evaluates the dense output at a segment end when
+    any case of the batch had an event there), so sweeps fix the batch composition from
+    the spec.
     """
-    times, starts, ends, saves = segment_table(structure.duration_s, options.samples_per_s)
-    starts, ends, saves = jnp.asarray(starts), jnp.asarray(ends), jnp.asarray(saves)
-    n_segments = int(saves.shape[0])
-    batched_segment = jax.vmap(_segment_solve(structure, solver_name, options),
+    batched_segment = jax.vmap(_segment_solve(stop_rules, solver_name, options),
                                in_axes=(0, 0, 0, 0, 0, 0, None, None, None))
 
-    def run(eom, y0, stop_mach, alpha_limit):
+    def run(eom, y0, stop_mach, alpha_limit, starts, ends, saves, n_segments):
         def cond(c):
             return (c["index"] < n_segments) & ~jnp.all(c["done"])
 
@@ -268,28 +301,29 @@ def _compiled(structure: Structure, solver_name: str, options: BackendOptions):
                                   t1, saves[c["index"]])
             return _advance(c, out, t0, t1)
 
-        c = jax.lax.while_loop(cond, body, _initial_carry(y0, n_segments))
+        c = jax.lax.while_loop(cond, body, _initial_carry(y0, capacity))
         return (c["alpha"], c["delta_theta"], c["index"], c["t_final"], c["y"],
                 c["termination"], c["result"], c["steps"], c["rejected"])
 
-    return times, jax.jit(run)
+    return jax.jit(run)
 
 
 @lru_cache(maxsize=16)
-def _flat_program(structure: Structure, solver_name: str, options: BackendOptions, treedef,
-                  signature: tuple):
-    """The batch program of :func:`_compiled` as a function of the flat leaves, exported once
-    per (structure, solver, options, layout, shapes) for every process
+def _flat_program(stop_rules, capacity: int, solver_name: str, options: BackendOptions,
+                  treedef, signature: tuple):
+    """The batch program of :func:`_compiled` as a function of the flat leaves (the EOM's,
+    then the initial states, stop values and segment table), exported once per (stop
+    rules, capacity, solver, options, layout, shapes) for every process
     (:mod:`iadsim.backends.program_cache`)."""
-    times, run = _compiled(structure, solver_name, options)
+    run = _compiled(stop_rules, capacity, solver_name, options)
 
     def flat(*arrays):
-        eom = jax.tree_util.tree_unflatten(treedef, arrays[:-3])
-        return run(eom, *arrays[-3:])
+        eom = jax.tree_util.tree_unflatten(treedef, arrays[:-7])
+        return run(eom, *arrays[-7:])
 
     specs = [jax.ShapeDtypeStruct(shape, np.dtype(dtype)) for shape, dtype in signature]
-    return times, program_cache.exported("solve-batch", flat, specs, structure, solver_name,
-                                         options, str(treedef))
+    return program_cache.exported("solve-batch", flat, specs, stop_rules, capacity,
+                                  solver_name, options, str(treedef))
 
 
 def _result_messages() -> dict[int, str]:
@@ -310,18 +344,24 @@ def _on_grid(saved, used, times, initial) -> np.ndarray:
 def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> BatchResult:
     """Integrate every case of ``batch`` with one compiled call of ``solver_name``.
 
-    The first call for a (structure, solver, options,
-    :func:`~iadsim.backends.batches.program_size`) compiles; later calls reuse the
-    program.  A case that fails (non-finite state, step limit, step size collapse) is
-    reported with status 'failed' and diffrax's message; the others are unaffected.
+    The first call for a (stop rules, :func:`segment_capacity`, solver,
+    :func:`program_options`, :func:`~iadsim.backends.batches.program_size`) compiles; later
+    calls reuse the program.  A case that fails (non-finite state, step limit, step size
+    collapse) is reported with status 'failed' and diffrax's message; the others are
+    unaffected.
     """
     checks.one_of("solver_name", solver_name, EXPLICIT + IMPLICIT)
     padded = batch.padded()
+    times, starts, ends, saves = segment_table(batch.structure.duration_s,
+                                               options.samples_per_s)
+    capacity = segment_capacity(starts.size)
     leaves, treedef = jax.tree_util.tree_flatten(padded.eom)
-    arrays = [jnp.asarray(a) for a in (*leaves, padded.y0, padded.stop_mach,
-                                       padded.alpha_limit_rad)]
+    arrays = [jnp.asarray(a) for a in (
+        *leaves, padded.y0, padded.stop_mach, padded.alpha_limit_rad,
+        *_padded_table(starts, ends, saves, capacity), np.int64(starts.size))]
     signature = tuple((tuple(a.shape), a.dtype.str) for a in arrays)
-    times, run = _flat_program(batch.structure, solver_name, options, treedef, signature)
+    run = _flat_program(batch.structure.stop_rules, capacity, solver_name,
+                        program_options(options, solver_name), treedef, signature)
     count = batch.size  # the padding's rows are dropped
     alpha, delta_theta, used, t_final, y_final, termination, result, steps, rejected = (
         np.asarray(x) for x in run(*arrays))

@@ -25,6 +25,7 @@ from __future__ import annotations
 import gc
 import multiprocessing
 import os
+import signal
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from iadsim.errors import InputError
@@ -116,6 +117,13 @@ class SerialRunner:
         pass
 
 
+def _leave_on_interrupt() -> None:
+    """A pool worker's start: Ctrl-C (SIGINT to the foreground process group) ends the
+    worker at once and quietly; the parent stops the sweep and reports what is kept.  (By
+    default a worker idle between tasks would print a KeyboardInterrupt traceback.)"""
+    signal.signal(signal.SIGINT, lambda *_: os._exit(128 + signal.SIGINT))
+
+
 class ProcessRunner:
     """Local worker processes (spawned)."""
 
@@ -124,7 +132,8 @@ class ProcessRunner:
     def __init__(self, workers: int) -> None:
         self.workers = workers
         self._pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=_EnvironmentSpawnContext(worker_environment()))
+            max_workers=workers, mp_context=_EnvironmentSpawnContext(worker_environment()),
+            initializer=_leave_on_interrupt)
 
     def submit(self, fn, *args):
         return self._pool.submit(fn, *args)
