@@ -37,6 +37,23 @@ def suite_stored_runs():
         yield folder
 
 
+def _share_stored_runs(source: Path, target: Path) -> None:
+    """Copy the stored runs of ``source`` that ``target`` lacks (each atomically)."""
+    target.mkdir(parents=True, exist_ok=True)
+    for entry in source.glob("run-*.npz"):
+        if not (target / entry.name).exists():
+            temporary = target / f".{entry.name}.{os.getpid()}.tmp"
+            shutil.copyfile(entry, temporary)
+            os.replace(temporary, target / entry.name)
+
+
+@pytest.fixture(scope="session")
+def share_stored_runs():
+    """``share_stored_runs(source, target)``: the runs stored in ``source`` that ``target``
+    lacks are copied there (the key is the inputs' digest, so a copy is the same run)."""
+    return _share_stored_runs
+
+
 def pytest_unconfigure(config):
     if _OWNS_CACHE and not hasattr(config, "workerinput"):
         shutil.rmtree(os.environ[SUITE_CACHE], ignore_errors=True)

@@ -5,7 +5,6 @@ whose sweeps all fail leaves the map claims undetermined."""
 
 import json
 import re
-import shutil
 
 import numpy as np
 import pytest
@@ -22,9 +21,14 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
+def quick_run(tmp_path_factory, suite_stored_runs, share_stored_runs):
+    """The quick reproduction, its single runs shared both ways with the suite's store (its
+    Figs 8-11 runs are the paper runs of tests/integration/test_newtonian_flight.py)."""
     root = tmp_path_factory.mktemp("reproduce")
-    return root, main(["reproduce", "--quick", "--no-progress", "-o", str(root)])
+    share_stored_runs(suite_stored_runs, root / "data" / "runs")
+    code = main(["reproduce", "--quick", "--no-progress", "-o", str(root)])
+    share_stored_runs(root / "data" / "runs", suite_stored_runs)
+    return root, code
 
 
 @pytest.fixture(scope="module")
@@ -117,11 +121,12 @@ MAP_CLAIMS = {"stiff_constant_velocity", "stiff_free_flight", "moderate_stable",
               "gravity_negligible"}
 
 
-def test_failed_sweeps_leave_the_map_claims_undetermined(quick_run, tmp_path, capsys):
+def test_failed_sweeps_leave_the_map_claims_undetermined(quick_run, tmp_path, capsys,
+                                                         share_stored_runs):
     """A reproduction whose sweeps all fail (a solver step limit no case can meet): the map
     claims are undetermined, say why, and ``iadsim reproduce`` exits 1 naming them.  Its
     single runs (SciPy, not the sweeps' solver) are read back from the quick run's store."""
-    shutil.copytree(quick_run[0] / "data" / "runs", tmp_path / "data" / "runs")
+    share_stored_runs(quick_run[0] / "data" / "runs", tmp_path / "data" / "runs")
     code = main(["reproduce", "--quick", "--no-progress", *FAILING, "-o", str(tmp_path)])
     printed = capsys.readouterr().out
     assert code == 1

@@ -24,7 +24,6 @@ load it.  :func:`enable` (called by the backend) configures JAX's cache.
 
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import os
 import tempfile
@@ -37,6 +36,11 @@ from jax import export
 
 from iadsim import __version__
 from iadsim.provenance import source_digest
+
+try:
+    import fcntl
+except ImportError:  # not POSIX (Windows): no lock; workers starting together compile twice
+    fcntl = None
 
 #: Environment variable naming the cache folder ("off": no cache).
 ENVIRONMENT_VARIABLE = "IADSIM_CACHE_DIR"
@@ -106,6 +110,9 @@ def exported(name: str, function, specs, *settings):
 @contextmanager
 def _locked(path: Path):
     """An exclusive advisory lock on ``path`` (created if missing) while the block runs."""
+    if fcntl is None:
+        yield
+        return
     with open(path, "a") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         try:
