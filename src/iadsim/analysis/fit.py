@@ -13,7 +13,7 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import least_squares
+from scipy.optimize import leastsq
 
 from iadsim import checks
 
@@ -283,40 +283,113 @@ def _unpack(params: np.ndarray, kinds: tuple[bool, ...]):
             index += 2
 
 
-def _residual_and_jacobian(time, signal, kinds, offset):
-    def envelope(b):
-        return np.exp(np.clip(b * time, -MAX_GROWTH * 10.0, MAX_GROWTH))
+class _Samples:
+    """Sample times with their uniform prefix t_k = k dt recognised (a simulation's grid;
+    an appended stopping point is the tail).
 
-    def residual(params):
-        total = np.full_like(time, params[-1] if offset else 0.0)
-        for b, omega, c, s in _unpack(params, kinds):
-            decay = envelope(b)
-            total += decay * (c * np.cos(omega * time) + s * np.sin(omega * time))
-        return total - signal
+    On the prefix, with k = K j + i (K = ceil(sqrt(N))), e^{(B + i w) t_k} is the product
+    e^{(B + i w) K j dt} e^{(B + i w) i dt}: about 2 sqrt(N) complex exponentials and one
+    outer product instead of an exp, a cos and a sin per sample (a cos cost 46 ns per
+    sample here), each value within a few ulp of the direct one.
+    """
 
-    def jacobian(params):
-        columns = []
-        for (b, omega, c, s), oscillating in zip(_unpack(params, kinds), kinds,
-                                                 strict=True):
-            decay = envelope(b)
-            cos, sin = np.cos(omega * time), np.sin(omega * time)
-            value = decay * (c * cos + s * sin)
-            columns.append(time * value)
-            if oscillating:
-                columns.append(time * decay * (-c * sin + s * cos))
-                columns.extend((decay * cos, decay * sin))
-            else:
-                columns.append(decay)
-        if offset:
-            columns.append(np.ones_like(time))
-        return np.column_stack(columns)
+    def __init__(self, time: np.ndarray) -> None:
+        self.time = time
+        self.uniform = _uniform_prefix(time)
+        block = math.isqrt(max(self.uniform - 1, 0)) + 1
+        step = float(time[1] - time[0])
+        self.fine = step * np.arange(block)
+        self.coarse = (step * block) * np.arange(-(-self.uniform // block))
+        self.tail = time[self.uniform:]
 
-    return residual, jacobian
+    def exponential(self, b: float, omega: float) -> np.ndarray:
+        """e^{(B + i w) t} at the samples (real for w = 0), its exponent clipped to
+        [-10 MAX_GROWTH, MAX_GROWTH] as in the reference model."""
+        exponent = b * float(self.time[-1])
+        if self.uniform < 2 or not -10.0 * MAX_GROWTH <= exponent <= MAX_GROWTH:
+            envelope = np.exp(np.clip(b * self.time, -MAX_GROWTH * 10.0, MAX_GROWTH))
+            return envelope if omega == 0.0 else envelope * np.exp(1j * omega * self.time)
+        pole = b if omega == 0.0 else complex(b, omega)  # (no clipping within the record)
+        coarse, fine = np.exp(pole * self.coarse), np.exp(pole * self.fine)
+        out = np.empty(coarse.size * fine.size + self.tail.size, dtype=coarse.dtype)
+        np.multiply.outer(coarse, fine, out=out[:coarse.size * fine.size].reshape(
+            coarse.size, fine.size))
+        count = self.uniform
+        out[count:count + self.tail.size] = np.exp(pole * self.tail)
+        return out[:self.time.size]
 
 
-def _least_squares(time, signal, start: list[_Mode], constant: float | None):
+def _uniform_prefix(time: np.ndarray) -> int:
+    """Length of the prefix with t_k = k (t_1 - t_0) to rounding (0 when t_0 != 0)."""
+    if time.size < 2 or time[0] != 0.0:
+        return 0
+    step = float(time[1])
+    tolerance = 8.0 * np.finfo(float).eps * float(time[-1])
+    for count in (time.size, time.size - 1):
+        if np.max(np.abs(time[:count] - step * np.arange(count))) <= tolerance:
+            return count
+    return 0
+
+
+class _Model:
+    """Eq (28) for one guess on (time, signal): residual and Jacobian (rows: d/d parameter,
+    MINPACK's ``col_deriv``) share the exponentials of the parameter vector evaluated last
+    (MINPACK asks for the Jacobian at the point whose residual it has just accepted).
+
+    Per oscillating mode, with z = e^{(B + i w) t} and u = (s + i c) z:
+    e^{Bt}(c cos wt + s sin wt) = Im u, its w-derivative t Re u, B-derivative t Im u,
+    c- and s-derivatives Re z, Im z.
+    """
+
+    def __init__(self, samples: _Samples, signal: np.ndarray, kinds: tuple[bool, ...],
+                 offset: bool) -> None:
+        self.samples, self.signal, self.kinds, self.offset = samples, signal, kinds, offset
+        self._key, self._terms = None, []
+
+    def _terms_at(self, params: np.ndarray):
+        """Per mode (z, u) as above; for an aperiodic mode (e^{Bt}, c e^{Bt})."""
+        key = params.tobytes()
+        if key != self._key:
+            terms = []
+            for b, omega, c, s in _unpack(params, self.kinds):
+                z = self.samples.exponential(float(b), float(omega))
+                terms.append((z, c * z if z.dtype != complex else complex(s, c) * z))
+            self._key, self._terms = key, terms
+        return self._terms
+
+    def residual(self, params: np.ndarray) -> np.ndarray:
+        total = np.full_like(self.signal, params[-1] if self.offset else 0.0)
+        for _, u in self._terms_at(params):
+            total += u if u.dtype != complex else u.imag
+        return total - self.signal
+
+    def jacobian_rows(self, params: np.ndarray) -> np.ndarray:
+        time = self.samples.time
+        rows = np.empty((params.size, time.size))
+        index = 0
+        for z, u in self._terms_at(params):
+            if z.dtype != complex:
+                np.multiply(time, u, out=rows[index])
+                rows[index + 1] = z
+                index += 2
+                continue
+            np.multiply(time, u.imag, out=rows[index])
+            np.multiply(time, u.real, out=rows[index + 1])
+            rows[index + 2], rows[index + 3] = z.real, z.imag
+            index += 4
+        if self.offset:
+            rows[index] = 1.0
+        return rows
+
+
+def _least_squares(time, signal, start: list[_Mode], constant: float | None,
+                   samples: _Samples | None = None):
     """Refine the starting modes (and the offset from ``constant``, None: no offset term);
-    returns (modes as (b, w, c, s), offset, residual)."""
+    returns (modes as (b, w, c, s), offset, residual).
+
+    MINPACK's lmder (``scipy.optimize.leastsq``, the routine ``least_squares(method="lm",
+    x_scale="jac")`` calls, without that wrapper's per-evaluation copies and checks).
+    """
     offset = constant is not None
     kinds = tuple(mode.omega > 0.0 for mode in start)
     params = []
@@ -324,13 +397,16 @@ def _least_squares(time, signal, start: list[_Mode], constant: float | None):
         params += [mode.b, mode.omega, mode.c, mode.s] if mode.omega > 0.0 else [mode.b, mode.c]
     if offset:
         params.append(constant)
-    residual, jacobian = _residual_and_jacobian(time, signal, kinds, offset)
+    model = _Model(samples if samples is not None else _Samples(time), signal, kinds, offset)
+    x0 = np.asarray(params, float)
     with np.errstate(over="ignore", invalid="ignore"):
-        solution = least_squares(residual, np.asarray(params, float), jac=jacobian,
-                                 method="lm", x_scale="jac", xtol=1e-12, ftol=1e-12,
-                                 gtol=1e-12, max_nfev=MAX_EVALUATIONS)
-    modes = [tuple(float(v) for v in mode) for mode in _unpack(solution.x, kinds)]
-    return modes, (float(solution.x[-1]) if offset else 0.0), solution.fun
+        if not np.all(np.isfinite(model.residual(x0))):
+            raise ValueError("Residuals are not finite in the initial point.")
+        x, _, info, _, _ = leastsq(model.residual, x0, Dfun=model.jacobian_rows,
+                                   full_output=True, col_deriv=True, ftol=1e-12,
+                                   xtol=1e-12, gtol=1e-12, maxfev=MAX_EVALUATIONS)
+    modes = [tuple(float(v) for v in mode) for mode in _unpack(x, kinds)]
+    return modes, (float(x[-1]) if offset else 0.0), info["fvec"]
 
 
 # ----------------------------------------------------------------------------- public
@@ -446,10 +522,11 @@ def _best_fit(time, signal, start: list[_Mode], constant, resolution: float):
     seconds = [mode for mode in start[1:]
                if _distinct(mode.b, mode.omega, start[0].b, start[0].omega, resolution)
                and mode.energy > ABSENT_MODE_ENERGY * total_energy][:SECOND_MODE_TRIES]
-    best = None
+    best, samples = None, _Samples(time)
     for guess in [[start[0], second] for second in seconds] + [start[:1]]:
         try:
-            modes, fitted_constant, residual = _least_squares(time, signal, guess, constant)
+            modes, fitted_constant, residual = _least_squares(time, signal, guess, constant,
+                                                              samples)
         except (ValueError, np.linalg.LinAlgError):
             continue
         ss_res = float(residual @ residual)
