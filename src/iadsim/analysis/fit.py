@@ -209,9 +209,19 @@ def pencil_poles(signal: np.ndarray, step_s: float) -> tuple[np.ndarray, np.ndar
     z = z[np.log(np.abs(z)) * (n - 1) <= MAX_GROWTH]
     if z.size == 0:
         return np.empty(0, complex), np.empty(0, complex)
-    vandermonde = z[None, :] ** np.arange(n)[:, None]
+    vandermonde = _powers(z, n)
     residues = np.linalg.lstsq(vandermonde, signal.astype(complex), rcond=None)[0]
     return np.log(z) / step_s, residues
+
+
+def _powers(z: np.ndarray, count: int) -> np.ndarray:
+    """z_i^k for k < count (row k) by blocks, z^{K j + i} = z^{K j} z^i with K ~ sqrt(count):
+    2 sqrt(count) complex powers per pole instead of count (``z ** k`` of complex z cost
+    20 ms of a 4000-sample record), each within a few ulp of ``z ** k``."""
+    block = math.isqrt(max(count - 1, 0)) + 1
+    fine = z[None, :] ** np.arange(block)[:, None]
+    coarse = z[None, :] ** (block * np.arange(-(-count // block)))[:, None]
+    return (coarse[:, None, :] * fine[None, :, :]).reshape(-1, z.size)[:count]
 
 
 def _window_energy(b: float, duration: float) -> float:
