@@ -146,3 +146,21 @@ def test_offset_option_fits_a_trim_offset():
 def test_r2_threshold_is_validated():
     with pytest.raises(InputError, match="r2_threshold"):
         fit_many([(TIME, np.cos(TIME))], r2_threshold=-0.1)
+
+
+def _bits(fits):
+    """Every field of every FitResult, floats as their bytes (NaN compares equal)."""
+    return [tuple(np.float64(v).tobytes() if isinstance(v, float) else v
+                  for v in vars(fit).values()) for fit in fits]
+
+
+def test_bits_do_not_depend_on_what_ran_before_in_the_process():
+    # A sweep's chunk is refitted on resume, alone or after other chunks: each record's fit
+    # must be the same bits whatever was fitted before it (no state carried between fits).
+    names = ["separated, noisy", "free-flight chirp", "aperiodic hinge root",
+             "slow decay, long record", "divergence"]
+    series = [RECORDS[name] for name in names]
+    forward = fit_many(series)
+    backward = fit_many(series[::-1])[::-1]
+    alone = [fit_many([record])[0] for record in series]
+    assert _bits(forward) == _bits(backward) == _bits(alone)

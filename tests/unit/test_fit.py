@@ -8,11 +8,24 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import least_squares
 
-from iadsim.analysis.fit import FitResult, fit_decay, pencil_poles
+from iadsim.analysis.fit import (
+    MAX_EVALUATIONS,
+    MAX_GROWTH,
+    FitResult,
+    _least_squares,
+    _Mode,
+    _Model,
+    _powers,
+    _Samples,
+    fit_decay,
+    pencil_poles,
+)
 from iadsim.errors import InputError
 
 TIME = np.linspace(0.0, 5.0, 1001)  # the paper's 5 s constant-velocity record at 200 /s
+FLIGHT = np.append(np.arange(3371) / 200.0, 16.8537)  # a free flight stopped off the grid
 
 
 def signal(time, modes):
@@ -264,3 +277,109 @@ def test_fit_is_fast_enough_for_sweeps():
     per_fit = (time.perf_counter() - start) / 5
     # ~5-15 ms single-threaded; the bound leaves room for a loaded, BLAS-threaded machine
     assert per_fit < 0.5
+
+
+# ----------------------------------------------------------------------------- evaluation
+
+
+def _direct(time, b, omega):
+    """The model's basis term by term: exp(clip(B t)) e^{i w t}."""
+    return np.exp(np.clip(b * time, -10 * MAX_GROWTH, MAX_GROWTH)) * np.exp(1j * omega * time)
+
+
+@pytest.mark.parametrize("b, omega", [(-0.3, 10.0), (0.2, 41.0), (-5.0, 0.0), (0.0, 3.0),
+                                      (-0.02, 1256.0)])
+def test_basis_by_blocks_is_the_exponential_to_a_few_ulp(b, omega):
+    samples = _Samples(FLIGHT)
+    assert samples.uniform == FLIGHT.size - 1  # the stopping point is the tail
+    got, want = samples.exponential(b, omega), _direct(FLIGHT, b, omega)
+    assert (got.dtype == complex) == (omega != 0.0)
+    # both round the phase w t: a few ulp of (1 + |B + i w| t) relative to |e^{(B + iw) t}|
+    bound = 8 * np.finfo(float).eps * (1 + abs(complex(b, omega)) * FLIGHT) * np.abs(want)
+    assert np.all(np.abs(got - want) <= bound)
+
+
+@pytest.mark.parametrize("time", [FLIGHT, FLIGHT + 0.3, FLIGHT * (1 + 1e-3 * np.sin(FLIGHT))])
+@pytest.mark.parametrize("b", [4.0, -40.0])
+def test_basis_beyond_the_growth_cap_is_the_clipped_formula_bit_for_bit(time, b):
+    # e^{4 x 16.9} > e^60 and e^{-40 x 16.9} < e^-600: the model's exponent is clipped
+    assert np.array_equal(_Samples(time).exponential(b, 7.0), _direct(time, b, 7.0))
+
+
+def test_basis_off_a_uniform_grid_is_the_direct_formula():
+    time = FLIGHT * (1 + 1e-3 * np.sin(FLIGHT))
+    samples = _Samples(time)
+    assert samples.uniform == 0
+    assert np.array_equal(samples.exponential(-0.3, 10.0), _direct(time, -0.3, 10.0))
+
+
+@pytest.mark.parametrize("count", [1, 2, 24, 1001, 4055])
+def test_vandermonde_powers_by_blocks(count):
+    z = np.exp(np.array([-0.001 + 0.05j, 0.002 - 0.3j, -0.01 + 0j, 0.1j]))
+    want = z[None, :] ** np.arange(count)[:, None]
+    np.testing.assert_allclose(_powers(z, count), want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("kinds, offset", [((True, True), False), ((True, False), True),
+                                           ((False,), False)])
+def test_jacobian_rows_are_the_derivatives_of_the_residual(kinds, offset):
+    rng = np.random.default_rng(3)
+    params = np.concatenate([[-0.3, 9.0, 0.8, -0.4] if osc else [-2.0, 0.5] for osc in kinds]
+                            + ([[0.1]] if offset else []))
+    model = _Model(_Samples(TIME), rng.normal(size=TIME.size), kinds, offset)
+    rows = model.jacobian_rows(params).copy()
+    for index in range(params.size):
+        step = np.zeros(params.size)
+        step[index] = 1e-6 * max(1.0, abs(params[index]))
+        slope = (model.residual(params + step) - model.residual(params - step)) / (2 * step[index])
+        np.testing.assert_allclose(rows[index], slope, rtol=1e-6, atol=1e-7)
+
+
+def _term_by_term_minpack(time, alpha, guess):
+    """The refinement as it was first written: scipy's least_squares(method="lm") on the
+    model evaluated term by term (exp, cos, sin per sample, per call)."""
+    kinds = tuple(mode.omega > 0.0 for mode in guess)
+
+    def modes(p):
+        index = 0
+        for oscillating in kinds:
+            yield (p[index:index + 4] if oscillating else (p[index], 0.0, p[index + 1], 0.0))
+            index += 4 if oscillating else 2
+
+    def residual(p):
+        total = np.zeros_like(time)
+        for b, omega, c, s in modes(p):
+            total += (c * _direct(time, b, omega).real + s * _direct(time, b, omega).imag)
+        return total - alpha
+
+    def jacobian(p):
+        columns = []
+        for (b, omega, c, s), oscillating in zip(modes(p), kinds, strict=True):
+            z = _direct(time, b, omega)
+            columns.append(time * (c * z.real + s * z.imag))
+            if oscillating:
+                columns += [time * (s * z.real - c * z.imag), z.real, z.imag]
+            else:
+                columns.append(z.real)
+        return np.column_stack(columns)
+
+    start = np.concatenate([[m.b, m.omega, m.c, m.s] if m.omega > 0 else [m.b, m.c]
+                            for m in guess])
+    return least_squares(residual, start, jac=jacobian, method="lm", x_scale="jac",
+                         xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=MAX_EVALUATIONS).x
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("time", [TIME, FLIGHT], ids=["5 s", "free flight"])
+def test_refinement_is_the_term_by_term_minpack_run(seed, time):
+    # Same MINPACK lmder, same starting point, residual and Jacobian equal to ~1e-15: the
+    # iterates agree to round-off (the fitted parameters to ~1e-10 relative).
+    rng = np.random.default_rng(seed)
+    truth = [(1.0, -0.3, 10.0, 0.2), (0.2, -4.0, 0.0, 0.0)]  # pitch and a hinge root
+    alpha = signal(time, truth) + rng.normal(0.0, 0.02, time.size)
+    guess = [_Mode(-0.25, 10.2, 0.9, -0.1, 1.0), _Mode(-4.5, 0.0, 0.15, 0.0, 0.1)]
+    modes, _, residual = _least_squares(time, alpha, guess, None)
+    got = np.concatenate([[b, w, c, s] if w else [b, c] for b, w, c, s in modes])
+    want = _term_by_term_minpack(time, alpha, guess)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    assert residual @ residual <= 0.02 ** 2 * time.size * 1.1
