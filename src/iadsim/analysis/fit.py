@@ -4,8 +4,8 @@ alpha(t) = A1 e^{B1 t} cos(w1 t + phi1) + A2 e^{B2 t} cos(w2 t + phi2)
 
 The fit needs no hand-made starting point: a matrix-pencil estimate of the signal's poles
 gives the initial B, w of the two most energetic modes, and a nonlinear least-squares
-refinement (MINPACK Levenberg-Marquardt through ``scipy.optimize.least_squares``) fits the
-samples themselves.  See docs/analysis.md for the choices (no mean removal, which mode is
+refinement (MINPACK Levenberg-Marquardt, ``lmder`` through ``scipy.optimize.leastsq``)
+fits the samples themselves.  See docs/analysis.md for the choices (no mean removal, which mode is
 "the long-period one", when a fit counts).
 """
 
