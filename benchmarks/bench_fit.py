@@ -21,7 +21,7 @@ stored alpha(t).
 Usage::
 
     python benchmarks/bench_fit.py [--stride 1] [--time-stride 4] [--no-integration]
-                                   [--projection] [--maps ...]
+                                   [--no-timing] [--projection] [--maps ...]
 
 Not a test: timings depend on the machine and its load (printed with them).
 """
@@ -216,8 +216,9 @@ def same_answers(args, old) -> None:
     worst = 0.0
     for name in args.maps:
         before = old_results(name, args.n, args.stride, old)
-        after, seconds = new_results(fit_histories.load(name, args.n))
         fitted = before["fitted"]
+        after, seconds = new_results([s if fitted[row] else None for row, s in
+                                      enumerate(fit_histories.load(name, args.n))])
         both = fitted & before["accepted"] & after["accepted"]
         db = np.abs(before["b_long_per_s"] - after["b_long_per_s"])[both]
         changed = int(np.sum((before["accepted"] != after["accepted"])[fitted]))
@@ -228,7 +229,7 @@ def same_answers(args, old) -> None:
               f"accepted {int(before['accepted'][fitted].sum())} -> "
               f"{int(after['accepted'][fitted].sum())}, both {int(both.sum())}, max |dB| "
               f"{db.max() if db.size else 0.0:.2e}, fit_accepted changed at {changed}; new "
-              f"fit {int(np.sum(after['r2'] == after['r2']))} cells in {seconds:.0f} s")
+              f"fit {int(fitted.sum())} cells in {seconds:.0f} s")
         for line in changed_cells(name, before, after, args.tolerance):
             print(line)
     print(f"  all maps: max |dB| {worst:.2e} 1/s; fit_accepted the same on "
@@ -245,6 +246,8 @@ def main(argv=None) -> None:
     parser.add_argument("--maps", nargs="*", default=[TIMED_MAP])
     parser.add_argument("--no-integration", action="store_true",
                         help="skip timing the batched integration")
+    parser.add_argument("--no-timing", action="store_true",
+                        help="only compare the answers (no timing of the fits)")
     parser.add_argument("--projection", action="store_true",
                         help="also time the opt-in variable-projection fit")
     parser.add_argument("--tolerance", type=float, default=1e-4, help="|dB| target [1/s]")
@@ -255,7 +258,8 @@ def main(argv=None) -> None:
         if not fit_histories.cache_path(name, args.n).exists():
             fit_histories.compute(name, args.n)
         old_results(name, args.n, args.stride, old)
-    timing(args, old)
+    if not args.no_timing:
+        timing(args, old)
     same_answers(args, old)
 
 
