@@ -435,8 +435,9 @@ def fit_many(series: Iterable, *, r2_threshold: float = reference.PAPER_R2_THRES
     for all (a sweep calls this once per chunk).
 
     ``projection=False`` (what sweeps use): the reference :func:`fit_decay`, whose answers
-    the maps and claims were made with; ``True``: :func:`fit_decay_fast` (3x faster on the
-    free-flight neutral map, but not yet the reference's answers on free flight:
+    the maps and claims were made with (its MINPACK run on a shared-basis evaluation, 2.5x
+    the speed it had); ``True``: :func:`fit_decay_fast` (now only ~1.1x the reference's
+    speed on the free-flight neutral map, and not yet its answers on free flight:
     docs/analysis.md).  Either way the bits do not depend on the process.
     """
     checks.in_range("r2_threshold", r2_threshold, 0.0, 1.0)
