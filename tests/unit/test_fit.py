@@ -335,6 +335,16 @@ def test_jacobian_rows_are_the_derivatives_of_the_residual(kinds, offset):
         np.testing.assert_allclose(rows[index], slope, rtol=1e-6, atol=1e-7)
 
 
+def test_an_oscillating_mode_at_zero_frequency_keeps_its_four_derivatives():
+    model = _Model(_Samples(TIME), np.zeros(TIME.size), (True,), False)
+    params = np.array([-0.3, 0.0, 0.8, -0.4])
+    rows = model.jacobian_rows(params)
+    envelope = np.exp(-0.3 * TIME)
+    np.testing.assert_allclose(model.residual(params), 0.8 * envelope, rtol=1e-14)
+    np.testing.assert_allclose(rows, [TIME * 0.8 * envelope, TIME * -0.4 * envelope, envelope,
+                                      np.zeros(TIME.size)], rtol=1e-14, atol=0)
+
+
 def _term_by_term_minpack(time, alpha, guess):
     """The refinement as it was first written: scipy's least_squares(method="lm") on the
     model evaluated term by term (exp, cos, sin per sample, per call)."""

@@ -5,8 +5,8 @@ alpha(t) = A1 e^{B1 t} cos(w1 t + phi1) + A2 e^{B2 t} cos(w2 t + phi2)
 The fit needs no hand-made starting point: a matrix-pencil estimate of the signal's poles
 gives the initial B, w of the two most energetic modes, and a nonlinear least-squares
 refinement (MINPACK Levenberg-Marquardt, ``lmder`` through ``scipy.optimize.leastsq``)
-fits the samples themselves.  See docs/analysis.md for the choices (no mean removal, which mode is
-"the long-period one", when a fit counts).
+fits the samples themselves.  See docs/analysis.md for the choices (no mean removal,
+which mode is "the long-period one", when a fit counts).
 """
 
 import math
@@ -361,9 +361,12 @@ class _Model:
         key = params.tobytes()
         if key != self._key:
             terms = []
-            for b, omega, c, s in _unpack(params, self.kinds):
+            for (b, omega, c, s), oscillating in zip(_unpack(params, self.kinds), self.kinds,
+                                                     strict=True):
                 z = self.samples.exponential(float(b), float(omega))
-                terms.append((z, c * z if z.dtype != complex else complex(s, c) * z))
+                if oscillating:  # (complex also where an iterate has w = 0 exactly)
+                    z = z.astype(complex, copy=False)
+                terms.append((z, complex(s, c) * z if oscillating else c * z))
             self._key, self._terms = key, terms
         return self._terms
 
