@@ -63,15 +63,19 @@ def pytest_addoption(parser):
     parser.addoption("--run-slow", action="store_true", help="run the long studies")
 
 
-#: The longest files (most of their time is compiling batch programs), run first: xdist
-#: hands out whole files (``--dist loadfile``) in collection order, so the two workers then
-#: finish together instead of one waiting on the last long file.
+#: The longest files (measured with ``--durations``: most of their time is compiling batch
+#: programs and SciPy reference runs), run first: xdist hands out whole files (``--dist
+#: loadfile --no-loadscope-reorder``, as the Makefile runs it) in collection order, so the
+#: two workers then finish together instead of one waiting on the last long file.
 LONGEST_FIRST = (
     "integration/test_reproduce.py", "validation/test_jax_vs_scipy.py",
-    "integration/test_any_vehicle_sweeps.py",
     "integration/test_interruption.py", "integration/test_sweep.py",
-    "integration/test_reproducibility.py", "integration/test_distributed_faults.py",
-    "integration/test_sweep_history.py", "validation/test_rigid_body.py",
+    "integration/test_any_vehicle_sweeps.py", "validation/test_conservation.py",
+    "integration/test_cli_simulate.py", "integration/test_reproducibility.py",
+    "integration/test_sweep_dask.py", "integration/test_fault_sweeps.py",
+    "integration/test_distributed_faults.py", "validation/test_paper_stability_claims.py",
+    "integration/test_program_cache.py", "integration/test_newtonian_flight.py",
+    "validation/test_modes_vs_fit.py", "integration/test_montecarlo.py",
 )
 
 
