@@ -6,12 +6,13 @@ STAMP := $(VENV)/.installed
 
 .PHONY: run quick simulate test chromium lint clean
 
-# uv resolves and installs the same versions as pip in a quarter of the time (40 s against
-# 157 s on a fresh clone here); pip is the fallback where uv cannot be installed.
+# uv resolves and installs the same versions as pip in a fraction of the time; pip is the
+# fallback where uv cannot be installed.  --compile-bytecode as pip does: where
+# PYTHONDONTWRITEBYTECODE is set, every process would otherwise compile its imports anew.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	($(BIN)/pip install --quiet uv && \
-	  $(BIN)/uv pip install --quiet --python $(BIN)/python -e ".[test]") || \
+	  $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e ".[test]") || \
 	  $(BIN)/pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
