@@ -63,10 +63,11 @@ def pytest_addoption(parser):
     parser.addoption("--run-slow", action="store_true", help="run the long studies")
 
 
-#: The longest files (measured with ``--durations``: most of their time is compiling batch
-#: programs and SciPy reference runs), run first: xdist hands out whole files (``--dist
-#: loadfile --no-loadscope-reorder``, as the Makefile runs it) in collection order, so the
-#: two workers then finish together instead of one waiting on the last long file.
+#: The longest files (measured with ``--durations``), first in collection order.  xdist 3.9
+#: hands out whole files (``--dist loadfile``) sorted by their number of tests, so this order
+#: only decides among files of equal count.  (With ``--no-loadscope-reorder`` it decides all,
+#: but the long process-spawning files then ran at once: 983 s against 713 s with xdist's
+#: own order, measured.)
 LONGEST_FIRST = (
     "integration/test_reproduce.py", "validation/test_jax_vs_scipy.py",
     "integration/test_interruption.py", "integration/test_sweep.py",
