@@ -13,7 +13,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from iadsim.cli.sweep_cmd import _Progress, check_output_and_runner, runner_description
+from iadsim.cli.sweep_cmd import (
+    _Progress,
+    add_runner_arguments,
+    check_output_and_runner,
+    runner_description,
+)
 from iadsim.errors import InputError
 from iadsim.montecarlo import spec as mc_spec
 from iadsim.montecarlo import statistics
@@ -43,13 +48,7 @@ def register(commands) -> None:
     parser.add_argument("--report", type=Path, metavar="DIR",
                         help="write DIR/report.html, DIR/report.md and the figures")
     parser.add_argument("--csv", type=Path, help="also write a flat CSV of the runs")
-    where = parser.add_argument_group("where the chunks run")
-    where.add_argument("--workers", type=int,
-                       help="local worker processes (default: one per core)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="dask.distributed scheduler address, e.g. tcp://host:8786")
-    where.add_argument("--local-cluster", type=int, metavar="N",
-                       help="start a dask LocalCluster of N worker processes")
+    add_runner_arguments(parser)
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.set_defaults(handler=run)
 

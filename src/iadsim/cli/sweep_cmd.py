@@ -61,13 +61,7 @@ def register(commands) -> None:
     parser.add_argument("--csv", type=Path,
                         help="flat CSV export (default: the output with .csv)")
     parser.add_argument("--no-csv", action="store_true", help="do not write the CSV")
-    where = parser.add_argument_group("where the chunks run")
-    where.add_argument("--workers", type=int,
-                       help="local worker processes (default: one per core)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="dask.distributed scheduler address, e.g. tcp://host:8786")
-    where.add_argument("--local-cluster", type=int, metavar="N",
-                       help="start a dask LocalCluster of N worker processes")
+    add_runner_arguments(parser)
     solver = parser.add_argument_group("solver")
     solver.add_argument("--solver", choices=SOLVERS, help="diffrax solver (default auto)")
     solver.add_argument("--rtol", type=float, help="relative tolerance (default 1e-6)")
@@ -171,6 +165,18 @@ class _Progress:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+
+
+def add_runner_arguments(parser: argparse.ArgumentParser) -> None:
+    """--workers, --scheduler, --local-cluster: where the chunks run (sweep and montecarlo;
+    checked by :func:`check_output_and_runner`)."""
+    where = parser.add_argument_group("where the chunks run")
+    where.add_argument("--workers", type=int,
+                       help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="dask.distributed scheduler address, e.g. tcp://host:8786")
+    where.add_argument("--local-cluster", type=int, metavar="N",
+                       help="start a dask LocalCluster of N worker processes")
 
 
 def check_output_and_runner(args: argparse.Namespace) -> None:

@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,7 +43,7 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
-from iadsim import __version__, checks, config, paths
+from iadsim import checks, config, paths
 from iadsim.backends import BackendOptions
 from iadsim.errors import InputError
 from iadsim.montecarlo import distributions, sampling
@@ -269,15 +268,13 @@ class MonteCarloSpec:
         return {**self.tables, "montecarlo": table}
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return sweep_spec.canonical_json(self.to_dict())
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.to_dict())
 
     def content_hash(self) -> str:
-        text = json.dumps({"montecarlo": self.to_dict(), "iadsim": __version__},
-                          sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return sweep_spec.content_digest("montecarlo", self.to_dict())
 
     def replace(self, **changes) -> MonteCarloSpec:
         return dataclasses.replace(self, **changes)

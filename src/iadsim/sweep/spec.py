@@ -386,16 +386,14 @@ class SweepSpec:
         return {**self.tables, "sweep": sweep}
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return canonical_json(self.to_dict())
 
     def to_toml(self) -> str:
         return tomli_w.dumps(self.to_dict())
 
     def content_hash(self) -> str:
         """Hash of everything that determines the results (spec and package version)."""
-        text = json.dumps({"spec": self.to_dict(), "iadsim": __version__},
-                          sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return content_digest("spec", self.to_dict())
 
     def replace(self, **changes) -> SweepSpec:
         return dataclasses.replace(self, **changes)
@@ -501,6 +499,18 @@ def load(path: Path | str) -> SweepSpec:
 def from_json(text: str) -> SweepSpec:
     return from_dict(json.loads(text))
 
+
+
+def canonical_json(table: dict) -> str:
+    """``table`` as compact JSON with sorted keys: the same text for the same content."""
+    return json.dumps(table, sort_keys=True, separators=(",", ":"))
+
+
+def content_digest(label: str, table: dict) -> str:
+    """16 hex digits of SHA-256 over ``{label: table, "iadsim": version}`` (canonical JSON):
+    a spec's content hash, the name of its chunk store."""
+    return hashlib.sha256(canonical_json({label: table, "iadsim": __version__})
+                          .encode()).hexdigest()[:16]
 
 __all__ = ["Axis", "SweepSpec", "absolute_files", "axis_from_table", "from_dict",
            "from_json", "load", "options_from_table", "parameter_attributes", "parse_axis",
