@@ -10,7 +10,7 @@ import xarray as xr
 from iadsim.cli import main
 from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep.history import SAMPLES
-from iadsim.sweep.run import run_sweep
+from iadsim.sweep.run import kept_cases, run_sweep
 from iadsim.sweep.spec import Axis, SweepSpec, from_json
 from iadsim.sweep.store import ChunkStore
 
@@ -74,6 +74,8 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, reference):
     theirs = store.directory / f".chunk-{'0' * 16}-00001.npz.x1y2.tmp"
     theirs.write_bytes(b"garbage")
     ChunkStore(store.directory, "0" * 16).write(3, {"case_index": np.array([0])})
+    assert kept_cases(spec, path) == 4  # 2 chunks of 2; another spec's chunk 3 is not ours
+    assert kept_cases(small_spec(chunk_size=3), path) == 0  # another spec: no manifest
     dataset, summary = run_sweep(spec, path, workers=1)
     assert summary.resumed_cases == 4 and summary.computed_cases == 5 and summary.complete
     assert not ours.exists() and theirs.exists()  # our leftover swept, another spec's kept
@@ -82,7 +84,7 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, reference):
         np.testing.assert_array_equal(dataset[name].values, uninterrupted[name].values)
     # Rerunning a finished sweep computes nothing.
     again, summary = run_sweep(spec, path, workers=1)
-    assert summary.computed_cases == 0
+    assert summary.computed_cases == 0 and kept_cases(spec, path) == 9
     xr.testing.assert_identical(again, uninterrupted)
 
 

@@ -200,7 +200,7 @@ def runner_description(args: argparse.Namespace) -> str:
 
 
 def run(args) -> int:
-    from iadsim.sweep.run import run_sweep  # imports JAX: see iadsim.cli
+    from iadsim.sweep.run import kept_cases, run_sweep  # imports JAX: see iadsim.cli
 
     check_output_and_runner(args)
     spec = spec_from_args(args)
@@ -214,7 +214,8 @@ def run(args) -> int:
                                      cluster_workers=args.local_cluster, progress=progress)
     except KeyboardInterrupt:
         progress.close()
-        print(f"sweep: interrupted; {progress.last} of {progress.total or spec.size} cases "
+        # counted on disk: a chunk stored just before Ctrl-C may not have been reported yet
+        print(f"sweep: interrupted; {kept_cases(spec, args.output)} of {spec.size} cases "
               f"are kept in {default_directory(args.output)}: rerun the same command to "
               "compute the rest", file=sys.stderr)
         raise

@@ -340,6 +340,17 @@ def _resolve_plan(spec: SweepSpec, store: ChunkStore | None):
     return chunks, radius
 
 
+def kept_cases(spec: SweepSpec, output: Path | str) -> int:
+    """Cases in the finished chunks of ``spec`` in the store next to ``output`` (what a
+    rerun will not compute again); 0 before the manifest is written."""
+    store = ChunkStore(default_directory(output), spec.content_hash())
+    manifest = store.read_manifest()
+    if manifest is None:
+        return 0
+    sizes = {c["index"]: len(c["cases"]) for c in manifest["chunks"]}
+    return sum(sizes.get(index, 0) for index in store.completed())
+
+
 def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
               store_directory: Path | str | None = None, workers: int | None = None,
               scheduler: str | None = None, cluster_workers: int | None = None, client=None,
