@@ -74,12 +74,18 @@ def test_dimensional_flags_equal_hats(tmp_path):
      "invalid choice"),
     (["simulate", "-o", "x.csv"], "interface"),
 ])
-def test_bad_arguments_exit_nonzero_without_traceback(tmp_path, args, needle):
-    result = subprocess.run([sys.executable, "-m", "iadsim", *args], capture_output=True,
-                            text=True, cwd=tmp_path, timeout=120)
-    assert result.returncode == 2
-    assert needle in result.stderr
-    assert "Traceback" not in result.stderr
+def test_bad_arguments_exit_nonzero_without_traceback(tmp_path, monkeypatch, capsys, args,
+                                                     needle):
+    """In this process (``main`` as ``python -m iadsim`` calls it: an exception escaping it
+    would fail the test); the real entry point is run by the bad-config test below."""
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = main(args)
+    except SystemExit as stop:  # argparse's own errors
+        code = stop.code
+    assert code == 2
+    assert needle in capsys.readouterr().err
+    assert not (tmp_path / "x.csv").exists()
 
 
 def test_bad_config_file_exits_with_field(tmp_path):
@@ -92,15 +98,14 @@ def test_bad_config_file_exits_with_field(tmp_path):
     assert "Traceback" not in result.stderr
 
 
-def test_presets_are_listed_and_printed_as_loadable_toml(tmp_path):
-    listing = cli("presets")
-    assert listing.returncode == 0
+def test_presets_are_listed_and_printed_as_loadable_toml(tmp_path, capsys):
+    assert main(["presets"]) == 0
+    listing = capsys.readouterr().out
     for name in ("paper", "free-flight", "constant-velocity", "mars"):
-        assert name in listing.stdout
-    printed = cli("presets", "--toml", "--case", "constant-velocity")
-    assert printed.returncode == 0, printed.stderr
+        assert name in listing
+    assert main(["presets", "--toml", "--case", "constant-velocity"]) == 0
     path = tmp_path / "cv.toml"
-    path.write_text(printed.stdout)
+    path.write_text(capsys.readouterr().out)
     out = tmp_path / "cv.csv"
     assert main(["simulate", str(path), "-o", str(out)]) == 0
     assert io.read_trajectory(out)["time_s"].values[-1] == pytest.approx(5.0)

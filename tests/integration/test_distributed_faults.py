@@ -17,9 +17,9 @@ from iadsim.sweep import Axis, SweepSpec, run_sweep
 
 KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
 
-#: Four soft cases (milliseconds each) and three very stiff ones (~1 s each), which keep
-#: the workers busy when the kill comes.
-KAPPA_HATS = (0.1, 1.0, 10.0, 100.0, 1e8, 2e8, 4e8)
+#: Four soft cases (milliseconds each) and three stiff ones (~1e4 Tsit5 steps, 0.3-0.6 s
+#: each), which keep the workers busy when the kill comes.
+KAPPA_HATS = (0.1, 1.0, 10.0, 100.0, 1e6, 2e6, 4e6)
 
 
 def sweep_spec():

@@ -3,8 +3,8 @@ recomputes nothing, and ends with the dataset of an uninterrupted run, bit for b
 
 The sweep runs as ``python -m iadsim sweep`` in its own process group with two local worker
 processes (the CLI default on two cores).  The grid has four soft cases, which the plan
-puts first, and three very stiff ones (kappa_hat >= 1e8: ~1e5 Tsit5 steps, about a second
-each): the kill lands once three chunk files exist, while the stiff chunks are still
+puts first, and three stiff ones (kappa_hat >= 1e6: ~1e4 Tsit5 steps, 0.3-0.6 s each here,
+against milliseconds for a soft one): the kill lands once three chunk files exist, while the stiff chunks are still
 being integrated.  The rerun uses one process: where a chunk runs does not change it.
 """
 
@@ -38,7 +38,7 @@ SPEC_TOML = textwrap.dedent("""\
     chunk_size = 1
     [[sweep.axis]]
     path = "interface.kappa_hat"
-    values = [0.1, 1.0, 10.0, 100.0, 1.0e8, 2.0e8, 4.0e8]
+    values = [0.1, 1.0, 10.0, 100.0, 1.0e6, 2.0e6, 4.0e6]
     [sweep.solver]
     solver = "tsit5"
     """)

@@ -45,7 +45,10 @@ def _spec(case):
 
 @pytest.fixture(scope="module", params=sorted(POINTS))
 def both_paths(request):
-    """(case, SciPy trajectories, JAX results) for one case's points."""
+    """(case, SciPy trajectories, JAX results) for one case's points.
+
+    Each solver's rows are padded to the spec's chunk size, as a sweep chunk is
+    (:func:`iadsim.sweep.run.compute_chunk`): the same programs as the paper maps'."""
     case = request.param
     spec = _spec(case)
     options = BackendOptions()
@@ -55,7 +58,8 @@ def both_paths(request):
     jax = {}
     for name in sorted(set(solvers)):
         rows = np.flatnonzero(np.array(solvers) == name)
-        result = jb.solve_batch(batch.take(rows), options, name)
+        padded = np.concatenate([rows, np.full(spec.chunk_size - rows.size, rows[-1])])
+        result = jb.solve_batch(batch.take(padded), options, name)
         for j, row in enumerate(rows):
             jax[int(row)] = (result, j)
     scipy = []
