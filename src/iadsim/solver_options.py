@@ -50,6 +50,10 @@ class SolverOptions:
 EXPLICIT = ("tsit5", "dopri5", "dopri8")
 #: Stiff solvers: the Rosenbrock method of the backend, and diffrax's ESDIRK methods.
 IMPLICIT = ("rodas4", "kvaerno3", "kvaerno4", "kvaerno5")
+#: The implicit solvers that iterate Newton's method to ``rtol`` and ``atol`` (Rodas4 does not).
+NEWTON = ("kvaerno3", "kvaerno4", "kvaerno5")
+#: The absolute tolerances of :class:`BackendOptions`, by kind of state component.
+ATOL_FIELDS = ("atol_angle_rad", "atol_rate_rad_s", "atol_speed_m_s", "atol_position_m")
 SOLVERS = EXPLICIT + IMPLICIT + ("auto",)
 
 @dataclass(frozen=True)
@@ -119,8 +123,7 @@ class BackendOptions:
         checks.one_of("soft_solver", self.soft_solver, EXPLICIT + IMPLICIT)
         checks.one_of("stiff_solver", self.stiff_solver, EXPLICIT + IMPLICIT)
         checks.in_range("rtol", self.rtol, 1e-13, 1e-2)
-        for name in ("atol_angle_rad", "atol_rate_rad_s", "atol_speed_m_s", "atol_position_m",
-                     "stiff_radius_per_s"):
+        for name in (*ATOL_FIELDS, "stiff_radius_per_s"):
             checks.positive(name, getattr(self, name))
         checks.in_range("samples_per_s", self.samples_per_s, 1e-3, 1e5)
         checks.integer_at_least("max_steps", self.max_steps, 10)

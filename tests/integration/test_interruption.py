@@ -4,8 +4,9 @@ recomputes nothing, and ends with the dataset of an uninterrupted run, bit for b
 The sweep runs as ``python -m iadsim sweep`` in its own process group with two local worker
 processes (the CLI default on two cores).  The grid has four soft cases, which the plan
 puts first, and three stiff ones (kappa_hat >= 1e6: ~1e4 Tsit5 steps, 0.3-0.6 s each here,
-against milliseconds for a soft one): the kill lands once three chunk files exist, while the stiff chunks are still
-being integrated.  The rerun uses one process: where a chunk runs does not change it.
+against milliseconds for a soft one): the kill lands once three chunk files exist, while
+the stiff chunks are still being integrated.  The rerun uses one process: where a chunk
+runs does not change it.
 """
 
 import hashlib

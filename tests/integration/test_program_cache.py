@@ -74,8 +74,49 @@ def test_options_that_do_not_shape_a_program_share_it():
     chosen = segments.program_options(BackendOptions(solver="tsit5", samples_per_s=50.0,
                                                      stiff_radius_per_s=10.0), "tsit5")
     assert chosen == segments.program_options(BackendOptions(), "tsit5")
-    assert segments.program_options(BackendOptions(rtol=1e-8), "tsit5") != chosen
+    assert segments.program_options(BackendOptions(rtol=1e-8, min_step_s=1e-6),
+                                    "tsit5") == chosen  # inputs: segments.tolerances
+    assert segments.program_options(BackendOptions(rtol=1e-8), "kvaerno5") != \
+        segments.program_options(BackendOptions(), "kvaerno5")  # Newton iterates to rtol
+    assert segments.program_options(BackendOptions(max_steps=10), "tsit5") != chosen
     gains = BackendOptions(implicit_pcoeff=0.2)
     assert segments.program_options(gains, "tsit5") == chosen  # no PI gains in Tsit5
     assert segments.program_options(gains, "kvaerno5") != \
         segments.program_options(BackendOptions(), "kvaerno5")
+
+
+def test_tolerances_and_the_minimum_step_are_inputs_of_one_program():
+    """One program runs every rtol, atol and minimum step: a tighter tolerance takes more
+    steps and lands closer to a much tighter run, and a minimum step no step can meet fails
+    every case at once."""
+    from iadsim.backends import TERMINATIONS, BackendOptions, segments
+    from iadsim.sweep.run import build_batch
+    from iadsim.sweep.spec import Axis, SweepSpec
+
+    spec = SweepSpec.of_preset("constant-velocity", {"case.duration_s": 1.0,
+                                                     "interface.eta_hat": 0.5},
+                               points=(Axis("interface.kappa_hat", (0.3, 3.0)),))
+    batch, _, _ = build_batch(spec, np.arange(spec.size))
+    programs = segments._flat_program.cache_info().currsize
+
+    def solve(**options):
+        return segments.solve_batch(batch, BackendOptions(solver="tsit5", **options), "tsit5")
+
+    fine = {"atol_angle_rad": 1e-12, "atol_rate_rad_s": 1e-11}
+    truth = solve(rtol=1e-12, atol_angle_rad=1e-15, atol_rate_rad_s=1e-14)
+    loose, tight_rtol, tight = solve(rtol=1e-4), solve(rtol=1e-8), solve(rtol=1e-8, **fine)
+    collapsed = solve(min_step_s=1.0)
+    assert segments._flat_program.cache_info().currsize - programs <= 1
+    assert np.all(loose.num_steps < tight_rtol.num_steps)
+    assert np.all(tight_rtol.num_steps < tight.num_steps)
+    assert np.all(tight.num_steps < truth.num_steps)
+
+    def error(result):
+        return np.max(np.abs(result.alpha_deg - truth.alpha_deg))
+    # rtol 1e-8 alone stops at the default atol's error (1e-7 rad ~ 6e-6 deg); atol too
+    # goes further: both reach the program at run time.
+    assert error(tight_rtol) < error(loose) / 10, (error(loose), error(tight_rtol))
+    assert error(tight) < error(tight_rtol) / 100, (error(tight_rtol), error(tight))
+    assert np.all(collapsed.status == 1)
+    assert {TERMINATIONS[t] for t in collapsed.termination} == {"solver-failure"}
+    assert all("step size" in m or "dt" in m for m in collapsed.message), collapsed.message

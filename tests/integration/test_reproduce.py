@@ -111,9 +111,9 @@ def test_every_map_is_interactive_in_a_browser(reproduced, report_page, check_to
     report_page.assert_clean()
 
 
-#: Ten steps per output segment: no case of the paper's maps gets through its first one
-#: (one explicit solver for all: the stiff cases fail the same way, with one program less).
-FAILING = ["--solver-option", "max_steps=10", "--solver-option", "solver=tsit5"]
+#: A minimum step of 1 s: every case of the paper's maps fails on its first step, in the
+#: quick run's own programs (tolerances and the minimum step are inputs of a program).
+FAILING = ["--solver-option", "min_step_s=1.0"]
 #: The claims measured on the maps (the others use single runs and the validation table).
 MAP_CLAIMS = {"stiff_constant_velocity", "stiff_free_flight", "moderate_stable",
               "soft_diverges_in_free_flight_only", "stable_cmq_removes_instability",
@@ -123,7 +123,7 @@ MAP_CLAIMS = {"stiff_constant_velocity", "stiff_free_flight", "moderate_stable",
 
 def test_failed_sweeps_leave_the_map_claims_undetermined(quick_run, tmp_path, capsys,
                                                          share_stored_runs):
-    """A reproduction whose sweeps all fail (a solver step limit no case can meet): the map
+    """A reproduction whose sweeps all fail (a minimum step no case can meet): the map
     claims are undetermined, say why, and ``iadsim reproduce`` exits 1 naming them.  Its
     single runs (SciPy, not the sweeps' solver) are read back from the quick run's store."""
     share_stored_runs(quick_run[0] / "data" / "runs", tmp_path / "data" / "runs")

@@ -44,8 +44,7 @@ def swept(tmp_path_factory):
     spec = SweepSpec.of_preset("constant-velocity",
                                {"vehicle.cmq": "neutral", "case.duration_s": 2.0},
                                axes=(Axis("interface.kappa_hat", (0.3, 30.0)),
-                                     Axis("interface.eta_hat", (0.5, 2.0))),
-                               chunk_size=2)
+                                     Axis("interface.eta_hat", (0.5, 2.0))))
     path = tmp_path_factory.mktemp("history") / "h.nc"
     run_sweep(spec, path, workers=1)
     from iadsim.sweep import dataset as sweep_dataset

@@ -32,7 +32,14 @@ from iadsim.backends.batches import Batch, BatchResult
 from iadsim.backends.jax_linalg import XP
 from iadsim.backends.rodas4 import Rodas4
 from iadsim.constants import DEG
-from iadsim.solver_options import EXPLICIT, IMPLICIT, BackendOptions, output_times
+from iadsim.solver_options import (
+    ATOL_FIELDS,
+    EXPLICIT,
+    IMPLICIT,
+    NEWTON,
+    BackendOptions,
+    output_times,
+)
 from iadsim.stop_rules import TERMINATIONS, StopRules
 
 
@@ -164,9 +171,18 @@ def segment_result(code, t_end, t1, finite_slope):
     return jnp.where(arrived, results.successful._value, code)
 
 
+def tolerances(options: BackendOptions) -> np.ndarray:
+    """The step control's inputs of a program: ``[rtol, atol per state component (8),
+    min_step_s]``.  They are arguments, not constants, so tolerances do not shape a program
+    (:func:`program_options`)."""
+    return np.concatenate([[options.rtol], options.atol_vector(), [options.min_step_s]])
+
+
 def _segment_solve(stop_rules: StopRules, solver_name: str, options: BackendOptions):
     """The solve of one case over one output segment, as :func:`_compiled` vmaps it.
 
+    The step controller reads its tolerances and minimum step from ``control``
+    (:func:`tolerances`); the Newton iterations of the ESDIRK solvers use ``options``' own.
     Returns the saved angles, the end time and state, the stop rule that fired (its
     :data:`TERMINATIONS` code, 0 for none), the corrected result code (:func:`segment_result`)
     and the step counts.
@@ -176,10 +192,10 @@ def _segment_solve(stop_rules: StopRules, solver_name: str, options: BackendOpti
     solver = _solver(solver_name, options)
     gains = ({"pcoeff": options.implicit_pcoeff, "icoeff": options.implicit_icoeff}
              if solver_name in IMPLICIT else {})
-    controller = diffrax.PIDController(rtol=options.rtol, atol=jnp.asarray(options.atol_vector()),
-                                       dtmin=options.min_step_s, force_dtmin=False, **gains)
 
-    def segment(eom, stop_mach, alpha_limit, y, dt0, frozen, t0, t1, ts):
+    def segment(eom, stop_mach, alpha_limit, y, dt0, frozen, t0, t1, ts, control):
+        controller = diffrax.PIDController(rtol=control[0], atol=control[1:-1],
+                                           dtmin=control[-1], force_dtmin=False, **gains)
         saveat = diffrax.SaveAt(subs=(diffrax.SubSaveAt(ts=ts, fn=_save_angles),
                                       diffrax.SubSaveAt(t1=True)))
         args = (eom, stop_mach, alpha_limit, frozen)
@@ -255,15 +271,19 @@ _FAILURE = TERMINATIONS.index("solver-failure")
 
 def program_options(options: BackendOptions, solver_name: str) -> BackendOptions:
     """``options`` with the fields that do not shape ``solver_name``'s program set to their
-    defaults: the solver selection, the output rate (the segment table is an input) and,
-    for solvers other than the implicit ones, the PI gains.  Programs are cached by this."""
+    defaults: the solver selection, the output rate (the segment table is an input), the
+    minimum step, the tolerances except for the Newton solvers (inputs: :func:`tolerances`)
+    and the PI gains except for the implicit ones.  Programs are cached by this."""
     defaults = BackendOptions()
     kept = {"solver": defaults.solver, "soft_solver": defaults.soft_solver,
             "stiff_solver": defaults.stiff_solver, "samples_per_s": defaults.samples_per_s,
-            "stiff_radius_per_s": defaults.stiff_radius_per_s}
+            "stiff_radius_per_s": defaults.stiff_radius_per_s,
+            "min_step_s": defaults.min_step_s}
     if solver_name not in IMPLICIT:
         kept.update(implicit_pcoeff=defaults.implicit_pcoeff,
                     implicit_icoeff=defaults.implicit_icoeff)
+    if solver_name not in NEWTON:  # Newton's iterations are built with rtol and atol
+        kept.update(rtol=defaults.rtol, **{name: getattr(defaults, name) for name in ATOL_FIELDS})
     return dataclasses.replace(options, **kept)
 
 
@@ -289,16 +309,16 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
     the spec.
     """
     batched_segment = jax.vmap(_segment_solve(stop_rules, solver_name, options),
-                               in_axes=(0, 0, 0, 0, 0, 0, None, None, None))
+                               in_axes=(0, 0, 0, 0, 0, 0, None, None, None, None))
 
-    def run(eom, y0, stop_mach, alpha_limit, starts, ends, saves, n_segments):
+    def run(eom, y0, stop_mach, alpha_limit, starts, ends, saves, n_segments, control):
         def cond(c):
             return (c["index"] < n_segments) & ~jnp.all(c["done"])
 
         def body(c):
             t0, t1 = starts[c["index"]], ends[c["index"]]
             out = batched_segment(eom, stop_mach, alpha_limit, c["y"], c["dt"], c["done"], t0,
-                                  t1, saves[c["index"]])
+                                  t1, saves[c["index"]], control)
             return _advance(c, out, t0, t1)
 
         c = jax.lax.while_loop(cond, body, _initial_carry(y0, capacity))
@@ -312,14 +332,14 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
 def _flat_program(stop_rules, capacity: int, solver_name: str, options: BackendOptions,
                   treedef, signature: tuple):
     """The batch program of :func:`_compiled` as a function of the flat leaves (the EOM's,
-    then the initial states, stop values and segment table), exported once per (stop
+    then the initial states, stop values, segment table and tolerances), exported once per (stop
     rules, capacity, solver, options, layout, shapes) for every process
     (:mod:`iadsim.backends.program_cache`)."""
     run = _compiled(stop_rules, capacity, solver_name, options)
 
     def flat(*arrays):
-        eom = jax.tree_util.tree_unflatten(treedef, arrays[:-7])
-        return run(eom, *arrays[-7:])
+        eom = jax.tree_util.tree_unflatten(treedef, arrays[:-8])
+        return run(eom, *arrays[-8:])
 
     specs = [jax.ShapeDtypeStruct(shape, np.dtype(dtype)) for shape, dtype in signature]
     return program_cache.exported("solve-batch", flat, specs, stop_rules, capacity,
@@ -358,7 +378,8 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     leaves, treedef = jax.tree_util.tree_flatten(padded.eom)
     arrays = [jnp.asarray(a) for a in (
         *leaves, padded.y0, padded.stop_mach, padded.alpha_limit_rad,
-        *_padded_table(starts, ends, saves, capacity), np.int64(starts.size))]
+        *_padded_table(starts, ends, saves, capacity), np.int64(starts.size),
+        tolerances(options))]
     signature = tuple((tuple(a.shape), a.dtype.str) for a in arrays)
     run = _flat_program(batch.structure.stop_rules, capacity, solver_name,
                         program_options(options, solver_name), treedef, signature)
