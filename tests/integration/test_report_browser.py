@@ -12,7 +12,7 @@ from iadsim.sweep import dataset as sweep_dataset
 #: A 4 x 3 constant-velocity sweep, 2 s per case, one explorer map, one compiled solver.
 SWEEP = ["sweep", "--case", "constant-velocity", "--kappa-hat", "0.01:10:4",
          "--eta-hat", "0.1:3:3", "--log", "--set", "case.duration_s=2", "--solver", "tsit5",
-         "--chunk-size", "4", "--workers", "1", "--no-progress", "--no-csv"]
+         "--chunk-size", "2", "--workers", "1", "--no-progress", "--no-csv"]
 
 
 @pytest.fixture(scope="module")

@@ -22,7 +22,7 @@ from iadsim.backends import BackendOptions
 from iadsim.sweep import Axis, SweepSpec, run_sweep
 from iadsim.sweep.store import default_directory
 
-CHUNK_SIZE = 4
+CHUNK_SIZE = 2
 
 SPEC = SweepSpec.of_preset(
     "constant-velocity", {"vehicle.cmq": "neutral"},

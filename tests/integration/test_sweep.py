@@ -96,18 +96,19 @@ def test_local_processes_give_the_serial_result(tmp_path, reference):
 
 
 def test_list_dimension_and_other_parameters(tmp_path):
-    spec = SweepSpec.of_preset("free-flight",
-                               fixed={"vehicle.cmq": "neutral", "case.duration_s": 0.5, ETA: 1.0},
-                     points=(Axis(KAPPA, (0.1, 1.0)), Axis("case.initial.alpha_deg", (2.0, 6.0))),
-                     chunk_size=4, fit=False)
+    spec = small_spec(axes=(), fixed={"vehicle.cmq": "neutral", "case.duration_s": 0.5,
+                                      ETA: 1.0},
+                      points=(Axis(KAPPA, (0.1, 1.0)), Axis("case.initial.alpha_deg", (2.0, 6.0))),
+                      fit=False)
     dataset, _ = run_sweep(spec, workers=1)
     assert dataset.sizes == {"point": 2, "sample": SAMPLES}
     assert dataset["case.initial.alpha_deg"].dims == ("point",)
     assert dataset["case.initial.alpha_deg"].attrs["units"] == "deg"
-    # A 0.5 s free flight starts at the given alpha and moves away from it.
+    # Each case starts at its own alpha and, neutral C_mQ, moves away from it in 0.5 s.
     assert np.all(dataset["termination"] == "duration")
     assert np.all(np.isnan(dataset["b1_per_s"]))  # fits off
-    assert math.isfinite(float(dataset["final_alpha_deg"][0]))
+    np.testing.assert_array_equal(dataset["history_alpha_deg"].isel(sample=0), [2.0, 6.0])
+    assert np.all(np.abs(dataset["final_alpha_deg"] - [2.0, 6.0]) > 1e-3)
 
 
 def test_linear_only_map(tmp_path):
@@ -134,7 +135,7 @@ def test_linear_only_map(tmp_path):
 
 ARGS = ["sweep", "--case", "constant-velocity", "--kappa-hat", "0.01:1:3", "--eta-hat",
         "0.5:2:2", "--log", "kappa-hat", "--cmq", "stable", "--set", "case.duration_s=1",
-        "--chunk-size", "4", "--workers", "1"]
+        "--chunk-size", "2", "--workers", "1"]
 
 
 def test_cli_writes_netcdf_and_csv_with_a_summary(tmp_path, capsys):
