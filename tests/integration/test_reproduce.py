@@ -78,9 +78,13 @@ def test_rerun_reuses_finished_sweeps(quick_run, capsys):
     stores = sorted(p.name for p in (reproduced / "data").glob("*.nc"))
     assert len(stores) == 5
     before = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
+    drawn = {p: p.stat().st_mtime_ns for p in reproduced.glob("*.png")
+             if not p.name.startswith("design_")}  # (the design section draws its own)
     assert main(["reproduce", "--quick", "--no-progress", "-o", str(reproduced)]) == exit_code
     after = {p: p.stat().st_mtime_ns for p in (reproduced / "data").rglob("*.npz")}
     assert before and before == after  # no chunk recomputed
+    # nor a paper figure redrawn: each PNG holds the digest of the data it shows
+    assert len(drawn) == 11 and drawn == {p: p.stat().st_mtime_ns for p in drawn}
 
 
 #: The report's interactive maps: explorer id -> sweep.

@@ -1,7 +1,6 @@
 """Sweeps end to end: dataset contents, resumption after an interruption, the CLI."""
 
 import json
-import math
 
 import numpy as np
 import pytest

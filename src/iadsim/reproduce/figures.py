@@ -1,5 +1,15 @@
-"""Paper figures as PNG files, drawn with :mod:`iadsim.plotting`."""
+"""Paper figures as PNG files, drawn with :mod:`iadsim.plotting`.
 
+Each PNG carries, as a text entry (:data:`INPUTS_KEY`), the digest of what it was drawn
+from: its data, its title, the package source and matplotlib's version.  A drawing
+function whose files all hold the digest of its current arguments does not draw again, so
+a rerun of ``iadsim reproduce`` on finished sweeps redraws only what changed.
+"""
+
+import contextvars
+import dataclasses
+import functools
+import hashlib
 from pathlib import Path
 
 import matplotlib
@@ -7,21 +17,99 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from PIL import Image  # noqa: E402
 
 from iadsim import plotting  # noqa: E402
+from iadsim.provenance import source_digest  # noqa: E402
 
 #: Print-legible defaults for every figure written here.
 STYLE = {"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 150,
          "figure.constrained_layout.use": True}
+#: The PNG text entry holding the digest of a figure's inputs.
+INPUTS_KEY = "iadsim-inputs"
+#: The digest of the figure being drawn (written into its PNG files by :func:`_save`).
+_drawing = contextvars.ContextVar("figure inputs", default=None)
+
+
+def _feed(digest, value) -> None:
+    """Add ``value`` to ``digest``: arrays, numbers, strings, None, sequences, dicts and
+    dataclasses of those; TypeError for anything else."""
+    if isinstance(value, (np.ndarray, np.generic)):
+        array = np.ascontiguousarray(value)
+        digest.update(f"array {array.dtype.str} {array.shape}".encode())
+        if array.dtype == object:  # e.g. regime names: each element in turn
+            for item in array.ravel().tolist():
+                _feed(digest, item)
+        else:
+            digest.update(array.tobytes())
+    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+        digest.update(f"dataclass {type(value).__qualname__}".encode())
+        for item in dataclasses.fields(value):
+            digest.update(item.name.encode())
+            _feed(digest, getattr(value, item.name))
+    elif isinstance(value, dict):
+        digest.update(f"dict {len(value)}".encode())
+        for name, item in value.items():
+            _feed(digest, name)
+            _feed(digest, item)
+    elif isinstance(value, (list, tuple)):
+        digest.update(f"sequence {len(value)}".encode())
+        for item in value:
+            _feed(digest, item)
+    elif value is None or isinstance(value, (str, bool, int, float)):
+        digest.update(f"{type(value).__name__} {value!r}".encode())
+    else:
+        raise TypeError(f"no digest of a {type(value).__name__}")
+
+
+def inputs_digest(name: str, inputs) -> str | None:
+    """The digest of drawing ``name`` from ``inputs`` with this code, style and matplotlib;
+    None when an input has no stable digest (the figure is then always drawn)."""
+    digest = hashlib.sha256(f"{name} {matplotlib.__version__} {source_digest()}".encode())
+    try:
+        _feed(digest, [STYLE, inputs])
+    except TypeError:
+        return None
+    return digest.hexdigest()
+
+
+def drawn_from(path: Path) -> str | None:
+    """The inputs digest stored in the PNG at ``path``; None when it is missing, unreadable
+    or has none."""
+    try:
+        with Image.open(path) as image:
+            return getattr(image, "text", {}).get(INPUTS_KEY)
+    except OSError:  # missing, or not an image
+        return None
+
+
+def _redrawn_when_changed(draw):
+    """``draw(*inputs_and_paths)`` (its ``Path`` arguments are the files it writes), skipped
+    when every one of its files holds the digest of its other arguments.  Returns the last
+    path, as the drawing functions do."""
+    @functools.wraps(draw)
+    def wrapper(*args):
+        paths = [a for a in args if isinstance(a, Path)]
+        key = inputs_digest(draw.__qualname__, [a for a in args if not isinstance(a, Path)])
+        if key is not None and all(drawn_from(path) == key for path in paths):
+            return paths[-1]
+        token = _drawing.set(key)
+        try:
+            return draw(*args)
+        finally:
+            _drawing.reset(token)
+    return wrapper
 
 
 def _save(fig, path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    key = _drawing.get()
+    fig.savefig(path, metadata={INPUTS_KEY: key} if key else None)
     plt.close(fig)
     return path
 
 
+@_redrawn_when_changed
 def time_history(trajectory, title: str, path: Path) -> Path:
     """Figs 8-11: alpha, alpha' (top) and Delta theta (bottom) against time."""
     with plt.rc_context(STYLE):
@@ -32,6 +120,7 @@ def time_history(trajectory, title: str, path: Path) -> Path:
         return _save(fig, path)
 
 
+@_redrawn_when_changed
 def moment_breakdown(trajectory, title: str, path_components: Path, path_total: Path):
     """Fig 12a (components) and Fig 12b (total) about the aeroshell CM."""
     with plt.rc_context(STYLE):
@@ -45,6 +134,7 @@ def moment_breakdown(trajectory, title: str, path_components: Path, path_total: 
         return _save(fig, path_total)
 
 
+@_redrawn_when_changed
 def validation(trajectory, envelope, title: str, path: Path) -> Path:
     """Rigid-body validation: simulated alpha(t) against the closed-form envelope."""
     with plt.rc_context(STYLE):
@@ -60,6 +150,7 @@ def validation(trajectory, envelope, title: str, path: Path) -> Path:
         return _save(fig, path)
 
 
+@_redrawn_when_changed
 def validation_curve(time_s, simulated_deg, closed_deg, title: str, path: Path) -> Path:
     """Rigid-body validation: simulated alpha(t) against a closed-form alpha(t)."""
     with plt.rc_context(STYLE):
@@ -77,6 +168,7 @@ def validation_curve(time_s, simulated_deg, closed_deg, title: str, path: Path) 
         return _save(fig, path)
 
 
+@_redrawn_when_changed
 def decay_maps(kappa_hat, eta_hat, fitted, accepted, linearised, path: Path) -> Path:
     """Fig 6: fitted B (accepted fits only) beside the linearised decay rate."""
     with plt.rc_context(STYLE):
@@ -88,6 +180,7 @@ def decay_maps(kappa_hat, eta_hat, fitted, accepted, linearised, path: Path) -> 
         return _save(fig, path)
 
 
+@_redrawn_when_changed
 def regime_maps(kappa_hat, eta_hat, maps: dict, path: Path) -> Path:
     """Fig 7a-c (or the gravity comparison): one regime map per entry of ``maps``."""
     with plt.rc_context(STYLE):
