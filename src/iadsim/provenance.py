@@ -38,7 +38,11 @@ def _feed(digest, value) -> None:
     elif isinstance(value, np.ndarray | np.generic):
         array = np.ascontiguousarray(value)
         digest.update(f"array{array.dtype.str}{array.shape}".encode())
-        digest.update(array.tobytes())
+        if array.dtype == object:  # (its bytes are pointers): element by element
+            for item in array.ravel().tolist():
+                _feed(digest, item)
+        else:
+            digest.update(array.tobytes())
     elif isinstance(value, float):
         digest.update(b"nan" if math.isnan(value) else float.hex(value).encode())
     elif value is None or isinstance(value, bool | int | str):

@@ -147,12 +147,9 @@ class _Progress:
         self.desc = desc
         self.bar = None
         self.last = 0
-        self.total = 0
 
     def __call__(self, done: int, total: int) -> None:
-        self.total = total
         if not self.enabled:
-            self.last = done
             return
         if self.bar is None:
             self.bar = tqdm(total=total, initial=done, unit=self.unit, desc=self.desc,

@@ -7,9 +7,7 @@ a rerun of ``iadsim reproduce`` on finished sweeps redraws only what changed.
 """
 
 import contextvars
-import dataclasses
 import functools
-import hashlib
 from pathlib import Path
 
 import matplotlib
@@ -19,8 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from iadsim import plotting  # noqa: E402
-from iadsim.provenance import source_digest  # noqa: E402
+from iadsim import plotting, provenance  # noqa: E402
 
 #: Print-legible defaults for every figure written here.
 STYLE = {"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 150,
@@ -31,46 +28,14 @@ INPUTS_KEY = "iadsim-inputs"
 _drawing = contextvars.ContextVar("figure inputs", default=None)
 
 
-def _feed(digest, value) -> None:
-    """Add ``value`` to ``digest``: arrays, numbers, strings, None, sequences, dicts and
-    dataclasses of those; TypeError for anything else."""
-    if isinstance(value, (np.ndarray, np.generic)):
-        array = np.ascontiguousarray(value)
-        digest.update(f"array {array.dtype.str} {array.shape}".encode())
-        if array.dtype == object:  # e.g. regime names: each element in turn
-            for item in array.ravel().tolist():
-                _feed(digest, item)
-        else:
-            digest.update(array.tobytes())
-    elif dataclasses.is_dataclass(value) and not isinstance(value, type):
-        digest.update(f"dataclass {type(value).__qualname__}".encode())
-        for item in dataclasses.fields(value):
-            digest.update(item.name.encode())
-            _feed(digest, getattr(value, item.name))
-    elif isinstance(value, dict):
-        digest.update(f"dict {len(value)}".encode())
-        for name, item in value.items():
-            _feed(digest, name)
-            _feed(digest, item)
-    elif isinstance(value, (list, tuple)):
-        digest.update(f"sequence {len(value)}".encode())
-        for item in value:
-            _feed(digest, item)
-    elif value is None or isinstance(value, (str, bool, int, float)):
-        digest.update(f"{type(value).__name__} {value!r}".encode())
-    else:
-        raise TypeError(f"no digest of a {type(value).__name__}")
-
-
 def inputs_digest(name: str, inputs) -> str | None:
-    """The digest of drawing ``name`` from ``inputs`` with this code, style and matplotlib;
-    None when an input has no stable digest (the figure is then always drawn)."""
-    digest = hashlib.sha256(f"{name} {matplotlib.__version__} {source_digest()}".encode())
+    """The digest of drawing ``name`` from ``inputs`` with this code, style and matplotlib
+    (:func:`iadsim.provenance.inputs_digest`); None when an input has no stable digest (the
+    figure is then always drawn)."""
     try:
-        _feed(digest, [STYLE, inputs])
+        return provenance.inputs_digest(name, matplotlib.__version__, STYLE, inputs)
     except TypeError:
         return None
-    return digest.hexdigest()
 
 
 def drawn_from(path: Path) -> str | None:

@@ -500,7 +500,6 @@ def from_json(text: str) -> SweepSpec:
     return from_dict(json.loads(text))
 
 
-
 def canonical_json(table: dict) -> str:
     """``table`` as compact JSON with sorted keys: the same text for the same content."""
     return json.dumps(table, sort_keys=True, separators=(",", ":"))
@@ -511,6 +510,7 @@ def content_digest(label: str, table: dict) -> str:
     a spec's content hash, the name of its chunk store."""
     return hashlib.sha256(canonical_json({label: table, "iadsim": __version__})
                           .encode()).hexdigest()[:16]
+
 
 __all__ = ["Axis", "SweepSpec", "absolute_files", "axis_from_table", "from_dict",
            "from_json", "load", "options_from_table", "parameter_attributes", "parse_axis",
