@@ -1,6 +1,6 @@
-"""The sweep's eq-28 fit (``iadsim.analysis.fast_fit.fit_many``, i.e. ``fit_decay``) against
-the fit as it was before its evaluations were made cheap (``OLD_FIT_COMMIT``), on the same
-stored alpha(t).
+"""The sweep's eq-28 fit (``iadsim.analysis.fast_fit.fit_many``: MINPACK's iteration on the
+normal equations, all records of a chunk at once) against the fit sweeps used before it
+(``fit_decay`` through MINPACK itself, at ``OLD_FIT_COMMIT``), on the same stored alpha(t).
 
 1. The histories of a map (32 x 32) are computed once with the batched backend, chunk by
    chunk as a sweep plans them, and cached under out/fit_histories/
@@ -11,9 +11,9 @@ stored alpha(t).
    is compared with.
 3. Timed in this sitting, single-threaded (BLAS one thread), on the same cells of the
    free-flight neutral map: the old fit (every ``--time-stride``-th cell), the new fit on
-   those cells and on all cells, optionally the variable-projection fit
-   (``--projection``), and the batched integration of that map's chunks (compilation
-   excluded); ``/work/shared/bench/reference.py`` gives the machine's speed (R).
+   those cells and on all cells, and the batched integration of that map's chunks
+   (compilation excluded); ``/work/shared/bench/reference.py`` gives the machine's speed
+   (R).
 4. Same answers, on every map given: max |dB| (``b_long_per_s``) over the cells both
    accept, the cells whose ``fit_accepted`` changes, and every cell that changes (either
    way, or by more than ``--tolerance`` in B) with both fits' B, omega, R^2 and reasons.
@@ -21,7 +21,7 @@ stored alpha(t).
 Usage::
 
     python benchmarks/bench_fit.py [--stride 1] [--time-stride 4] [--no-integration]
-                                   [--no-timing] [--projection] [--maps ...]
+                                   [--no-timing] [--maps ...]
 
 Not a test: timings depend on the machine and its load (printed with them).
 """
@@ -54,9 +54,9 @@ REFERENCE_R = Path("/work/shared/bench/reference.py")
 TIMED_MAP = "fig07a_free_flight_neutral"
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The fit before the shared-basis evaluation (scipy ``least_squares(method="lm")`` on the
-#: term-by-term model): the answers the maps were made with.
-OLD_FIT_COMMIT = "ae707dc"
+#: The fit sweeps used before the normal-equation iteration (MINPACK through ``leastsq`` on
+#: the shared-basis model): the answers the maps were made with until then.
+OLD_FIT_COMMIT = "2e2bc0c"
 
 
 def old_fit_module():
@@ -97,13 +97,13 @@ def old_results(name: str, n: int, stride: int, old) -> dict[str, np.ndarray]:
     return table
 
 
-def new_results(series, projection: bool = False) -> tuple[dict[str, np.ndarray], float]:
+def new_results(series) -> tuple[dict[str, np.ndarray], float]:
     """The sweep's fit (``fit_many``) of every case that has a history, and its seconds."""
     from iadsim.analysis.fast_fit import fit_many
 
     rows = [i for i, s in enumerate(series) if s is not None]
     start = time.perf_counter()
-    fitted = fit_many((series[i] for i in rows), projection=projection)
+    fitted = fit_many(series[i] for i in rows)
     seconds = time.perf_counter() - start
     fits = [None] * len(series)
     for row, fit in zip(rows, fitted, strict=True):
@@ -200,9 +200,6 @@ def timing(args, old) -> None:
     print(f"  new fit:     {len(subset) / new_subset_s:8.2f} cases/s  (same cells)   "
           f"ratio {old_s / new_subset_s:.2f}x")
     print(f"  new fit:     {len(ok) / new_all_s:8.2f} cases/s  (all {len(ok)} cells)")
-    if args.projection:
-        _, projection_s = new_results(series, projection=True)
-        print(f"  projection:  {len(ok) / projection_s:8.2f} cases/s  (all cells, opt-in)")
     if not args.no_integration:
         rate, cases = integration_rate(TIMED_MAP, args.n)
         print(f"  integration: {rate:8.2f} cases/s  (batched backend, {cases} cases, "
@@ -248,8 +245,6 @@ def main(argv=None) -> None:
                         help="skip timing the batched integration")
     parser.add_argument("--no-timing", action="store_true",
                         help="only compare the answers (no timing of the fits)")
-    parser.add_argument("--projection", action="store_true",
-                        help="also time the opt-in variable-projection fit")
     parser.add_argument("--tolerance", type=float, default=1e-4, help="|dB| target [1/s]")
     args = parser.parse_args(argv)
     print(f"machine: {os.cpu_count()} CPUs, load average {os.getloadavg()}")

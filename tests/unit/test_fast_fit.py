@@ -1,5 +1,6 @@
-"""The sweep's eq-28 fit (variable projection, ``fast_fit``) against known answers and
-against the reference ``fit_decay`` (MINPACK on all parameters), which it must reproduce."""
+"""The sweep's eq-28 fit (``fast_fit.fit_many``: MINPACK's iteration on the normal
+equations, many records at once) against known answers and against the reference
+``fit_decay`` (MINPACK through ``leastsq``), whose decisions it shares."""
 
 import math
 
@@ -7,9 +8,12 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.optimize import leastsq
 from threadpoolctl import threadpool_limits
 
-from iadsim.analysis.fast_fit import _Grid, fit_decay_fast, fit_many
+from iadsim.analysis import fit, lmder
+from iadsim.analysis.eq28_terms import BLOCK, Problems, blockable
+from iadsim.analysis.fast_fit import fit_many
 from iadsim.analysis.fit import fit_decay
 from iadsim.errors import InputError
 
@@ -30,10 +34,14 @@ TWO_MODES = {
 }
 
 
+def fit_one(time, alpha):
+    return fit_many([(time, alpha)])[0]
+
+
 @pytest.mark.parametrize("name", TWO_MODES)
 def test_noiseless_two_modes_recovered_exactly(name):
     truth = sorted(TWO_MODES[name], key=lambda mode: mode[2])
-    result = fit_decay_fast(TIME, signal(TIME, truth))
+    result = fit_one(TIME, signal(TIME, truth))
     assert result.accepted and result.n_modes == 2
     got = [(result.a1, result.b1_per_s, result.omega1_rad_s, result.phi1),
            (result.a2, result.b2_per_s, result.omega2_rad_s, result.phi2)]
@@ -50,7 +58,7 @@ def test_noiseless_two_modes_recovered_exactly(name):
 def test_any_single_mode_recovered(b, omega, phi, amplitude, t0):
     time = t0 + TIME
     alpha = amplitude * np.exp(b * time) * np.cos(omega * time + phi)
-    result = fit_decay_fast(time, alpha)
+    result = fit_one(time, alpha)
     assert result.accepted
     assert result.b_long_per_s == pytest.approx(b, abs=1e-7)
     assert result.omega1_rad_s == pytest.approx(omega, abs=1e-7)
@@ -85,44 +93,60 @@ def _records():
 RECORDS = _records()
 
 
+FIELDS = ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s")
+
+
+@pytest.fixture(scope="module")
+def together():
+    """Every record fitted in one call (one batch), with the reference's answers."""
+    names = list(RECORDS)
+    fitted = fit_many(RECORDS[name] for name in names)
+    return {name: (result, fit_decay(*RECORDS[name]))
+            for name, result in zip(names, fitted, strict=True)}
+
+
 @pytest.mark.parametrize("name", RECORDS)
-def test_same_answer_as_the_reference(name):
-    time, alpha = RECORDS[name]
-    fast, reference = fit_decay_fast(time, alpha), fit_decay(time, alpha)
+def test_same_answer_as_the_reference(name, together):
+    fast, reference = together[name]
     assert fast.accepted == reference.accepted
     assert fast.n_modes == reference.n_modes
     assert fast.reason.split(" = ")[0] == reference.reason.split(" = ")[0]
-    if reference.accepted:  # a refused fit may end in another, equally refused, minimum
-        assert fast.r2 == pytest.approx(reference.r2, abs=1e-9)
-    for field in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s"):
+    assert fast.r2 == pytest.approx(reference.r2, abs=1e-9)
+    for field in FIELDS:
         want = getattr(reference, field)
         if math.isnan(want):
             assert math.isnan(getattr(fast, field)), field
-        elif reference.accepted:
+        else:
             assert getattr(fast, field) == pytest.approx(want, abs=1e-6), field
 
 
-@pytest.mark.parametrize("projection", [False, True])
-def test_bits_do_not_depend_on_the_blas_threads(projection):
+def test_a_record_fitted_alone_gets_the_bits_it_gets_in_a_batch(together):
+    # A sweep's chunk is always fitted with the same neighbours, but the answer must not
+    # depend on them: the problems share array operations only.
+    for name in ("separated, noisy", "free-flight chirp", "cubic term"):
+        assert fit_one(*RECORDS[name]) == together[name][0]
+
+
+def test_bits_do_not_depend_on_the_blas_threads():
     # A two-thread OpenBLAS sums the pencil's Gram matrix in another order than a
     # one-thread one; the sweep's fit must not see it (resumed chunks are bit-identical).
     series = [RECORDS[name] for name in ("separated, noisy", "free-flight chirp",
                                          "aperiodic hinge root")]
     with threadpool_limits(1, user_api="blas"):
-        one = fit_many(series, projection=projection)
+        one = fit_many(series)
     with threadpool_limits(2, user_api="blas"):
-        two = fit_many(series, projection=projection)
+        two = fit_many(series)
     assert one == two
 
 
-def test_powers_match_the_exponential_on_a_grid_with_a_stopping_point():
-    grid = _Grid(FLIGHT)
-    assert grid.uniform == FLIGHT.size - 1
-    for b, omega in [(-0.3, 10.0), (0.2, 41.0), (-5.0, 0.0)]:
-        want = np.exp(complex(b, omega) * FLIGHT)
-        np.testing.assert_allclose(grid.exponential(b, omega), want, rtol=1e-12,
-                                   atol=1e-14 * np.abs(want).max())
-    assert grid.exponential(4.0, 1.0) is None  # e^{4 x 16.9} > e^60: clipped, as the reference
+def test_a_record_off_the_block_grid_is_fitted_by_the_reference():
+    time = np.sort(np.random.default_rng(3).uniform(0.0, 5.0, 400))  # no uniform grid
+    alpha = signal(time, [(4.0, -0.3, 10.0, 0.2)])
+    assert not blockable(time - time[0])
+    assert fit_one(time, alpha) == fit_decay(time, alpha)
+    short = TIME[:2 * BLOCK - 1]
+    assert not blockable(short)
+    assert fit_one(short, np.cos(9.0 * short)) == fit_decay(short, np.cos(9.0 * short))
 
 
 @pytest.mark.parametrize("time, alpha, words", [
@@ -131,16 +155,9 @@ def test_powers_match_the_exponential_on_a_grid_with_a_stopping_point():
     (TIME, np.where(TIME > 2, np.nan, np.cos(TIME)), "non-finite"),
 ])
 def test_bad_signals_return_the_reference_reason(time, alpha, words):
-    result = fit_decay_fast(time, alpha)
+    result = fit_one(time, alpha)
     assert not result.accepted and words in result.reason
     assert result == fit_decay(time, alpha)
-
-
-def test_offset_option_fits_a_trim_offset():
-    alpha = signal(TIME, [(3.0, -0.3, 10.0, 0.2)]) + 0.7
-    result = fit_decay_fast(TIME, alpha, offset=True)
-    assert result.offset_deg == pytest.approx(0.7, abs=1e-9)
-    assert result.b_long_per_s == pytest.approx(-0.3, abs=1e-9)
 
 
 def test_r2_threshold_is_validated():
@@ -148,19 +165,94 @@ def test_r2_threshold_is_validated():
         fit_many([(TIME, np.cos(TIME))], r2_threshold=-0.1)
 
 
-def _bits(fits):
-    """Every field of every FitResult, floats as their bytes (NaN compares equal)."""
-    return [tuple(np.float64(v).tobytes() if isinstance(v, float) else v
-                  for v in vars(fit).values()) for fit in fits]
+# ----------------------------------------------------------------------------- the parts
+
+#: (kinds, offset, reference parameter vector) of the problems below.
+SHAPES = [
+    ((True, True), False, [-0.3, 10.0, 0.5, 0.3, -2.0, 40.0, 0.1, 0.05]),
+    ((True, False), True, [-0.1, 8.0, 0.7, -0.2, -23.0, 0.3, 0.1]),
+    ((True,), False, [0.2, 12.0, -0.4, 0.6]),
+    ((False,), True, [-0.5, 0.8, -0.2]),
+    ((False, True), False, [-1.5, 0.4, -0.05, 9.0, 0.6, 0.1]),
+]
 
 
-def test_bits_do_not_depend_on_what_ran_before_in_the_process():
-    # A sweep's chunk is refitted on resume, alone or after other chunks: each record's fit
-    # must be the same bits whatever was fitted before it (no state carried between fits).
-    names = ["separated, noisy", "free-flight chirp", "aperiodic hinge root",
-             "slow decay, long record", "divergence"]
-    series = [RECORDS[name] for name in names]
-    forward = fit_many(series)
-    backward = fit_many(series[::-1])[::-1]
-    alone = [fit_many([record])[0] for record in series]
-    assert _bits(forward) == _bits(backward) == _bits(alone)
+def _problems():
+    records, kinds, offsets, params = [], [], [], []
+    for time in (TIME, FLIGHT, TIME[:2 * BLOCK + 5]):
+        alpha = signal(time, [(1.0, -0.2, 10.0, 0.1), (0.2, -1.0, 35.0, 0.4)])
+        unit = alpha / np.abs(alpha).max()
+        for kind, offset, vector in SHAPES:
+            records.append((time, unit))
+            kinds.append(kind)
+            offsets.append(offset)
+            params.append(np.array(vector))
+    return Problems(records, kinds, offsets), params
+
+
+def test_residuals_and_normal_equations_by_blocks_are_the_explicit_ones():
+    problems, params = _problems()
+    index = np.arange(len(params))
+    x = np.array([problems.vector(p, v) for p, v in enumerate(params)])
+    evaluation = problems.evaluate(index, x)
+    normal, gradient = problems.normal_equations(index, x, evaluation)
+    for p, vector in enumerate(params):
+        time, unit = problems.records[p]
+        model = fit._Model(fit._Samples(time), unit, problems.kinds[p], problems.offsets[p])
+        residual = model.residual(vector)
+        rows = model.jacobian_rows(vector)
+        slots = problems.slots[p]
+        got = problems.full_residual(p, evaluation.blocks[p], evaluation.extra[p])
+        np.testing.assert_allclose(got, residual, rtol=0, atol=1e-13 * np.abs(residual).max())
+        assert evaluation.fnorm[p] == pytest.approx(np.linalg.norm(residual), rel=1e-13)
+        want = rows @ rows.T
+        np.testing.assert_allclose(normal[p][np.ix_(slots, slots)], want, rtol=0,
+                                   atol=1e-13 * np.abs(want).max())
+        np.testing.assert_allclose(gradient[p][slots], rows @ residual, rtol=0,
+                                   atol=1e-13 * np.abs(rows @ residual).max())
+        inactive = np.setdiff1d(np.arange(9), slots)
+        assert not normal[p][inactive].any() and not gradient[p][inactive].any()
+
+
+def test_r_by_blocks_is_the_qr_factor_of_the_scaled_jacobian():
+    problems, params = _problems()
+    index = np.arange(len(params))
+    x = np.array([problems.vector(p, v) for p, v in enumerate(params)])
+    evaluation = problems.evaluate(index, x)
+    scale = np.random.default_rng(5).uniform(0.5, 3.0, (index.size, 9))
+    r, qtf = problems.scaled_r(index, x, evaluation, scale)
+    normal, gradient = problems.normal_equations(index, x, evaluation)
+    for p in index:
+        active = problems.active[p]
+        d = np.where(active, scale[p], 1.0)
+        want = np.where(np.outer(active, active), normal[p] / np.outer(d, d), 0.0)
+        want[~active, ~active] = 1.0  # an inactive slot is a unit column of its own
+        np.testing.assert_allclose(r[p].T @ r[p], want, rtol=0, atol=1e-12 * np.abs(want).max())
+        np.testing.assert_allclose(r[p].T @ qtf[p], np.where(active, gradient[p] / d, 0.0),
+                                   rtol=0, atol=1e-12 * np.abs(gradient[p]).max())
+
+
+@pytest.mark.parametrize("name", ["separated, noisy", "free-flight chirp", "cubic term",
+                                  "slow decay, long record"])
+def test_iterates_are_minpacks(name):
+    """From the same start, MINPACK (leastsq) and the normal-equation iteration take the
+    same number of evaluations and end at the same point (they are the same iteration in
+    exact arithmetic)."""
+    prepared = fit.prepare(*RECORDS[name])
+    guess = prepared.guesses[0]
+    kinds = tuple(mode.omega > 0.0 for mode in guess)
+    x0 = []
+    for mode in guess:
+        x0 += [mode.b, mode.omega, mode.c, mode.s] if mode.omega > 0.0 else [mode.b, mode.c]
+    model = fit._Model(fit._Samples(prepared.time), prepared.signal, kinds, False)
+    want, _, info, _, _ = leastsq(model.residual, np.array(x0), Dfun=model.jacobian_rows,
+                                  full_output=True, col_deriv=True, ftol=fit.TOLERANCE,
+                                  xtol=fit.TOLERANCE, gtol=fit.TOLERANCE,
+                                  maxfev=fit.MAX_EVALUATIONS)
+    problems = Problems([(prepared.time, prepared.signal)], [kinds], [False])
+    x, _, code, nfev = lmder.lmder(problems, problems.vector(0, np.array(x0))[None],
+                                   ftol=fit.TOLERANCE, xtol=fit.TOLERANCE,
+                                   gtol=fit.TOLERANCE, maxfev=fit.MAX_EVALUATIONS)
+    assert code[0] > 0
+    assert nfev[0] == info["nfev"]
+    np.testing.assert_allclose(problems.params(0, x[0]), want, rtol=1e-9, atol=1e-12)

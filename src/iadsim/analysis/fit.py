@@ -69,6 +69,9 @@ DISTINCT_MODE_FRACTION = 0.25
 #: Levenberg-Marquardt evaluation budget per start (a good start converges in 10-30).
 MAX_EVALUATIONS = 200
 
+#: MINPACK's ftol, xtol and gtol of the refinement.
+TOLERANCE = 1e-12
+
 #: Relative non-uniformity of the time step above which the pencil works on a resampled grid.
 UNIFORM_STEP_RTOL = 1e-6
 
@@ -416,8 +419,8 @@ def _least_squares(time, signal, start: list[_Mode], constant: float | None,
         if not np.all(np.isfinite(model.residual(x0))):
             raise ValueError("Residuals are not finite in the initial point.")
         x, _, info, _, _ = leastsq(model.residual, x0, Dfun=model.jacobian_rows,
-                                   full_output=True, col_deriv=True, ftol=1e-12,
-                                   xtol=1e-12, gtol=1e-12, maxfev=MAX_EVALUATIONS)
+                                   full_output=True, col_deriv=True, ftol=TOLERANCE,
+                                   xtol=TOLERANCE, gtol=TOLERANCE, maxfev=MAX_EVALUATIONS)
     modes = [tuple(float(v) for v in mode) for mode in _unpack(x, kinds)]
     return modes, (float(x[-1]) if offset else 0.0), info["fvec"]
 
@@ -470,6 +473,42 @@ def fit_decay(time_s, alpha_deg, *, r2_threshold: float = PAPER_R2_THRESHOLD,
        overdamped component is not "the longer period motion" of Sec. III.B).
     """
     checks.in_range("r2_threshold", r2_threshold, 0.0, 1.0)
+    prepared = prepare(time_s, alpha_deg, offset)
+    if isinstance(prepared, FitResult):
+        return prepared
+    samples = _Samples(prepared.time)
+
+    def refine(guess):
+        try:
+            return _least_squares(prepared.time, prepared.signal, guess, prepared.constant,
+                                  samples)
+        except (ValueError, np.linalg.LinAlgError):
+            return None
+
+    return finish(prepared, choose(prepared, refine), r2_threshold)
+
+
+@dataclass(frozen=True)
+class Prepared:
+    """A record ready for the refinement: local time from 0, alpha / max|alpha|, the
+    pencil's guesses (``guesses``, in the order they are tried) and what the result needs."""
+
+    time: np.ndarray
+    signal: np.ndarray
+    scale: float
+    t0: float
+    resolution: float
+    constant: float | None
+    guesses: list
+
+    @property
+    def duration(self) -> float:
+        return float(self.time[-1])
+
+
+def prepare(time_s, alpha_deg, offset: bool = False) -> Prepared | FitResult:
+    """Steps 1 and 3 of :func:`fit_decay` (the checks, the pencil, the guesses); a rejected
+    :class:`FitResult` when the record cannot be fitted."""
     problem, time, signal = _checked_signal(time_s, alpha_deg)
     if problem:
         return _rejected(problem)
@@ -493,11 +532,16 @@ def fit_decay(time_s, alpha_deg, *, r2_threshold: float = PAPER_R2_THRESHOLD,
         start = [m for m in start if m not in steady]
     if not start:
         return _rejected("matrix pencil found no signal poles")
-    best = _best_fit(local, unit, start, constant, resolution)
+    return Prepared(local, unit, scale, t0, resolution, constant,
+                    _guesses(start, resolution))
+
+
+def finish(prepared: Prepared, best, r2_threshold: float) -> FitResult:
+    """The :class:`FitResult` of the chosen refinement (None: every refinement failed)."""
     if best is None:
         return _rejected("least-squares refinement failed")
-    return _result(*best, scale=scale, t0=t0, duration=duration, samples=signal.size,
-                   r2_threshold=r2_threshold)
+    return _result(*best, scale=prepared.scale, t0=prepared.t0, duration=prepared.duration,
+                   samples=prepared.signal.size, r2_threshold=r2_threshold)
 
 
 def _checked_signal(time_s, alpha_deg) -> tuple[str, np.ndarray, np.ndarray]:
@@ -523,25 +567,31 @@ def _checked_signal(time_s, alpha_deg) -> tuple[str, np.ndarray, np.ndarray]:
     return "", time, signal
 
 
-def _best_fit(time, signal, start: list[_Mode], constant, resolution: float):
-    """Refine [strongest, second] for each candidate second mode, and the strongest alone;
-    keep the least residual among fits that are not degenerate.
-
-    Returns (modes, offset, R^2, SS_res) or None when every refinement failed.
-    """
-    duration = float(time[-1])
-    total_ss = float(np.sum((signal - signal.mean()) ** 2))
+def _guesses(start: list[_Mode], resolution: float) -> list[list[_Mode]]:
+    """[strongest, second] for each candidate second mode, then the strongest alone."""
     total_energy = sum(mode.energy for mode in start)
     seconds = [mode for mode in start[1:]
                if _distinct(mode.b, mode.omega, start[0].b, start[0].omega, resolution)
                and mode.energy > ABSENT_MODE_ENERGY * total_energy][:SECOND_MODE_TRIES]
-    best, samples = None, _Samples(time)
-    for guess in [[start[0], second] for second in seconds] + [start[:1]]:
-        try:
-            modes, fitted_constant, residual = _least_squares(time, signal, guess, constant,
-                                                              samples)
-        except (ValueError, np.linalg.LinAlgError):
+    return [[start[0], second] for second in seconds] + [start[:1]]
+
+
+def choose(prepared: Prepared, refine):
+    """The least residual among the refinements (``refine(guess)``: (modes, offset,
+    residual) or None when it failed) of the guesses that are not degenerate, trying them
+    in order and stopping at an exact two-mode fit.
+
+    Returns (modes, offset, R^2, SS_res) or None when every refinement failed.
+    """
+    time, signal, resolution = prepared.time, prepared.signal, prepared.resolution
+    duration = float(time[-1])
+    total_ss = float(np.sum((signal - signal.mean()) ** 2))
+    best = None
+    for guess in prepared.guesses:
+        refined = refine(guess)
+        if refined is None:
             continue
+        modes, fitted_constant, residual = refined
         ss_res = float(residual @ residual)
         if not (math.isfinite(ss_res) and all(math.isfinite(v) for m in modes for v in m)):
             continue

@@ -152,8 +152,9 @@ def _final_mach(group, state) -> float:
 
 def _chunk_fits(result, count: int) -> dict:
     """The eq-28 fit of every successful case of a chunk, by row: one call of
-    :func:`iadsim.analysis.fast_fit.fit_many` (the reference fit, BLAS held to one thread:
-    its bits do not depend on the process, so a chunk recomputed on resume is identical)."""
+    :func:`iadsim.analysis.fast_fit.fit_many` (the reference fit's decisions and MINPACK's
+    iteration, for the whole chunk at once, BLAS held to one thread: its bits do not depend
+    on the process, so a chunk recomputed on resume is identical)."""
     rows = [row for row in range(count) if result.status_name(row) == "success"]
     return dict(zip(rows, fit_many(result.series(row) for row in rows), strict=True))
 
