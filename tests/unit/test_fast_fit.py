@@ -240,17 +240,14 @@ def test_iterates_are_minpacks(name):
     exact arithmetic)."""
     prepared = fit.prepare(*RECORDS[name])
     guess = prepared.guesses[0]
-    kinds = tuple(mode.omega > 0.0 for mode in guess)
-    x0 = []
-    for mode in guess:
-        x0 += [mode.b, mode.omega, mode.c, mode.s] if mode.omega > 0.0 else [mode.b, mode.c]
+    kinds, x0 = fit.start_vector(guess)
     model = fit._Model(fit._Samples(prepared.time), prepared.signal, kinds, False)
-    want, _, info, _, _ = leastsq(model.residual, np.array(x0), Dfun=model.jacobian_rows,
+    want, _, info, _, _ = leastsq(model.residual, x0, Dfun=model.jacobian_rows,
                                   full_output=True, col_deriv=True, ftol=fit.TOLERANCE,
                                   xtol=fit.TOLERANCE, gtol=fit.TOLERANCE,
                                   maxfev=fit.MAX_EVALUATIONS)
     problems = Problems([(prepared.time, prepared.signal)], [kinds], [False])
-    x, _, code, nfev = lmder.lmder(problems, problems.vector(0, np.array(x0))[None],
+    x, _, code, nfev = lmder.lmder(problems, problems.vector(0, x0)[None],
                                    ftol=fit.TOLERANCE, xtol=fit.TOLERANCE,
                                    gtol=fit.TOLERANCE, maxfev=fit.MAX_EVALUATIONS)
     assert code[0] > 0

@@ -19,7 +19,7 @@ mode (and ones for the offset).  With row a of the Jacobian on the blocks equal 
 a few small matrix products instead of the m x n Jacobian and its m x n x n product.  The
 samples that do not fill a block (the last partial block and an appended stopping point)
 are added term by term.  Residuals and normal equations agree with
-:class:`iadsim.analysis.fit._Model` to a few ulp (``tests/unit/test_batch_fit.py``).
+:class:`iadsim.analysis.fit._Model` to a few ulp (``tests/unit/test_fast_fit.py``).
 
 Where a trial point makes a mode grow beyond the limit at which that model clips the
 exponential, the problem is evaluated by that model itself (see :meth:`Problems._clipped`).

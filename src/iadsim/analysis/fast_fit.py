@@ -41,16 +41,6 @@ from iadsim.analysis.fit import FitResult, Prepared
 RECORDS_PER_BATCH = 64
 
 
-def _start_vector(guess) -> tuple[tuple[bool, ...], np.ndarray]:
-    """(kinds, the reference's starting parameter vector) of a guess of pencil modes."""
-    kinds = tuple(mode.omega > 0.0 for mode in guess)
-    params = []
-    for mode in guess:
-        params += [mode.b, mode.omega, mode.c, mode.s] if mode.omega > 0.0 else [mode.b,
-                                                                                  mode.c]
-    return kinds, np.asarray(params, float)
-
-
 def _minpack(item: Prepared, guess):
     """The reference refinement of one guess (MINPACK itself)."""
     try:
@@ -65,7 +55,7 @@ def _refine_batch(items: list[Prepared]) -> list[list]:
     owners, records, kinds, starts = [], [], [], []
     for record, item in enumerate(items):
         for index, guess in enumerate(item.guesses):
-            kind, params = _start_vector(guess)
+            kind, params = reference.start_vector(guess)
             owners.append((record, index))
             records.append((item.time, item.signal))
             kinds.append(kind)

@@ -398,6 +398,16 @@ class _Model:
         return rows
 
 
+def start_vector(guess: list[_Mode]) -> tuple[tuple[bool, ...], np.ndarray]:
+    """(kinds, parameter vector in ``_unpack`` order) of a guess of pencil modes; an
+    aperiodic mode (omega = 0) has no omega and s."""
+    kinds = tuple(mode.omega > 0.0 for mode in guess)
+    params = []
+    for mode in guess:
+        params += [mode.b, mode.omega, mode.c, mode.s] if mode.omega > 0.0 else [mode.b, mode.c]
+    return kinds, np.asarray(params, float)
+
+
 def _least_squares(time, signal, start: list[_Mode], constant: float | None,
                    samples: _Samples | None = None):
     """Refine the starting modes (and the offset from ``constant``, None: no offset term);
@@ -407,14 +417,10 @@ def _least_squares(time, signal, start: list[_Mode], constant: float | None,
     x_scale="jac")`` calls, without that wrapper's per-evaluation copies and checks).
     """
     offset = constant is not None
-    kinds = tuple(mode.omega > 0.0 for mode in start)
-    params = []
-    for mode in start:
-        params += [mode.b, mode.omega, mode.c, mode.s] if mode.omega > 0.0 else [mode.b, mode.c]
+    kinds, x0 = start_vector(start)
     if offset:
-        params.append(constant)
+        x0 = np.append(x0, constant)
     model = _Model(samples if samples is not None else _Samples(time), signal, kinds, offset)
-    x0 = np.asarray(params, float)
     with np.errstate(over="ignore", invalid="ignore"):
         if not np.all(np.isfinite(model.residual(x0))):
             raise ValueError("Residuals are not finite in the initial point.")
@@ -583,8 +589,8 @@ def choose(prepared: Prepared, refine):
 
     Returns (modes, offset, R^2, SS_res) or None when every refinement failed.
     """
-    time, signal, resolution = prepared.time, prepared.signal, prepared.resolution
-    duration = float(time[-1])
+    signal, resolution = prepared.signal, prepared.resolution
+    duration = prepared.duration
     total_ss = float(np.sum((signal - signal.mean()) ** 2))
     best = None
     for guess in prepared.guesses:
