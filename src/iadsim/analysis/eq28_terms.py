@@ -28,6 +28,7 @@ exponential, the problem is evaluated by that model itself (see :meth:`Problems.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 from iadsim.analysis import fit
 
@@ -103,11 +104,6 @@ class Evaluation:
     def take(self, rows: np.ndarray) -> Evaluation:
         return Evaluation(*(getattr(self, name)[rows] for name in self.FIELDS))
 
-    def put(self, rows: np.ndarray, other: Evaluation, other_rows: np.ndarray) -> None:
-        """Rows ``rows`` of this evaluation := rows ``other_rows`` of ``other``."""
-        for name in self.FIELDS:
-            getattr(self, name)[rows] = getattr(other, name)[other_rows]
-
 
 class Problems:
     """Refinement problems: ``records[p]`` is (local time, unit signal), ``kinds[p]`` the
@@ -147,15 +143,8 @@ class Problems:
             self.extra_t[p, :extra[p]] = time[s:]
             self.signal_extra[p, :extra[p]] = signal[s:]
         self.split = split
+        self.extra = extra
         self._models: dict[int, fit._Model] = {}
-        # Rows of the QR route's system [blocks (9 per block) | extra | unit rows]: each
-        # problem's own rows first, then its padding.
-        order = np.arange(SLOTS * width + extra_width + SLOTS)
-        own = ((order[None, :] < SLOTS * self.blocks[:, None])
-               | ((order[None, :] >= SLOTS * width)
-                  & (order[None, :] < SLOTS * width + extra[:, None]))
-               | (order[None, :] >= SLOTS * width + extra_width))
-        self._qr_order = np.argsort(~own, axis=1, kind="stable")
 
     # ------------------------------------------------------------------ layout
 
@@ -332,21 +321,22 @@ class Problems:
         columns[np.broadcast_to(inactive[:, None, :], columns.shape)] = 0.0
         projected = (evaluation.blocks @ q_f).reshape(n, width * SLOTS)
         residual = np.concatenate([projected, evaluation.extra], axis=1)
-        units = np.zeros((n, SLOTS, SLOTS + 1))
-        units[:, np.arange(SLOTS), np.arange(SLOTS)] = inactive
-        system = np.concatenate([np.concatenate([columns, residual[:, :, None]], axis=2),
-                                 units], axis=1)
-        # Each problem's own rows first and the padding last (Householder sums do not see
-        # trailing zeros, but zeros between rows would shift the summation's lanes).
-        system = np.take_along_axis(system, self._qr_order[index][:, :, None], axis=1)
-        r = np.linalg.qr(system, mode="r")
-        for row in np.flatnonzero(self._clipped(index, x)):
-            p = int(index[row])
-            full = self.full_residual(p, evaluation.blocks[row], evaluation.extra[row])
-            explicit = np.column_stack([(self.jacobian_rows(p, x[row]) / scale[row][:, None]).T,
-                                        full])
-            explicit[:, :SLOTS][:, inactive[row]] = 0.0
-            r[row] = np.linalg.qr(np.vstack([explicit, units[row]]), mode="r")
+        system = np.concatenate([columns, residual[:, :, None]], axis=2)
+        clipped = self._clipped(index, x)
+        r = np.empty((n, SLOTS + 1, SLOTS + 1))
+        for row, p in enumerate(index.tolist()):
+            units = np.zeros((SLOTS, SLOTS + 1))
+            units[np.arange(SLOTS), np.arange(SLOTS)] = inactive[row]
+            if clipped[row]:
+                full = self.full_residual(p, evaluation.blocks[row], evaluation.extra[row])
+                own = np.column_stack([(self.jacobian_rows(p, x[row]) / scale[row][:, None]).T,
+                                       full])
+                own[:, :SLOTS][:, inactive[row]] = 0.0
+            else:  # (the problem's own rows only: its QR does not depend on the batch)
+                blocks_end, extra_start = SLOTS * int(self.blocks[p]), SLOTS * width
+                own = np.concatenate([system[row, :blocks_end],
+                                      system[row, extra_start:extra_start + self.extra[p]]])
+            r[row] = np.triu(lapack.dgeqrf(np.vstack([own, units]))[0][:SLOTS + 1])
         return r[:, :SLOTS, :SLOTS], r[:, :SLOTS, SLOTS]
 
     def _extra_rows(self, index, z_extra, u_extra) -> np.ndarray:

@@ -87,10 +87,10 @@ def _lmpar(lam: np.ndarray, c2: np.ndarray, delta: np.ndarray, par: np.ndarray
 class _State:
     """Per-problem MINPACK state (rows: problems)."""
 
-    def __init__(self, x: np.ndarray, evaluation) -> None:
+    def __init__(self, x: np.ndarray, fnorm: np.ndarray) -> None:
         n, slots = x.shape
-        self.x, self.evaluation = x, evaluation
-        fnorm = self.fnorm = evaluation.fnorm.copy()
+        self.x = x
+        self.fnorm = fnorm.copy()
         self.par = np.zeros(n)
         self.delta = np.zeros(n)
         self.xnorm = np.zeros(n)
@@ -98,7 +98,6 @@ class _State:
         self.first = np.ones(n, dtype=bool)  # (iter == 1)
         self.nfev = np.ones(n, dtype=np.int64)
         self.info = np.where(np.isfinite(fnorm), RUNNING, NOT_FINITE)
-        self.need_jacobian = np.ones(n, dtype=bool)
         self.lam = np.ones((n, slots))
         self.vectors = np.zeros((n, slots, slots))
         self.c = np.zeros((n, slots))
@@ -111,7 +110,7 @@ def lmder(problems, x0: np.ndarray, *, ftol: float, xtol: float, gtol: float,
     (``mode = 1``) does; returns (x, evaluation, info, nfev) per problem.
 
     ``problems`` provides ``evaluate(index, x) -> evaluation`` (an object with the
-    residual norms ``fnorm``, ``take(rows)`` and ``put(rows, other, other_rows)``),
+    residual norms ``fnorm`` and ``take(rows)``),
     ``normal_equations(index, x, evaluation) -> (J^T J, J^T f)`` (inactive parameters:
     zero rows), ``scaled_r(index, x, evaluation, scale) -> (R, Q^T f)`` of
     [J diag(scale)^-1 | f] (an inactive parameter's column a unit vector of its own) and
@@ -120,23 +119,33 @@ def lmder(problems, x0: np.ndarray, *, ftol: float, xtol: float, gtol: float,
     x0 = np.array(x0, dtype=float)
     everyone = np.arange(x0.shape[0])
     with np.errstate(over="ignore", invalid="ignore"):
-        state = _State(x0, problems.evaluate(everyone, x0))
+        evaluation = problems.evaluate(everyone, x0)
+    state = _State(x0, evaluation.fnorm)
+    # The problems whose point has just been accepted (all at the start) need a Jacobian
+    # there; the evaluation at the point is handed on, never stored for every problem.
+    accepted = everyone
     while True:
-        running = np.flatnonzero(state.info == RUNNING)
-        _jacobian_step(problems, state, running[state.need_jacobian[running]], gtol)
+        running = state.info[accepted] == RUNNING
+        if not running.all():
+            accepted, evaluation = accepted[running], evaluation.take(np.flatnonzero(running))
+        _jacobian_step(problems, state, accepted, evaluation, gtol)
         running = np.flatnonzero(state.info == RUNNING)
         if running.size == 0:
-            return state.x, state.evaluation, state.info, state.nfev
-        _trial_step(problems, state, running, ftol, xtol, maxfev)
+            break
+        accepted, evaluation = _trial_step(problems, state, running, ftol, xtol, maxfev)
+    with np.errstate(over="ignore", invalid="ignore"):
+        final = problems.evaluate(everyone, state.x)
+    return state.x, final, state.info, state.nfev
 
 
-def _jacobian_step(problems, state: _State, index: np.ndarray, gtol: float) -> None:
-    """The outer loop's head for problems ``index``: Jacobian, scaling, gradient test,
-    and the scaled normal matrix's eigen-decomposition."""
+def _jacobian_step(problems, state: _State, index: np.ndarray, evaluation, gtol: float
+                   ) -> None:
+    """The outer loop's head for problems ``index`` (``evaluation``: theirs at their
+    points): Jacobian, scaling, gradient test, and the scaled normal matrix's
+    eigen-decomposition."""
     if index.size == 0:
         return
     x = state.x[index]
-    evaluation = state.evaluation.take(index)
     normal, gradient = problems.normal_equations(index, x, evaluation)
     active = problems.active[index]
     acnorm = np.sqrt(np.maximum(np.diagonal(normal, axis1=1, axis2=2), 0.0))  # (wa2)
@@ -171,7 +180,6 @@ def _jacobian_step(problems, state: _State, index: np.ndarray, gtol: float) -> N
     state.diag[index], state.delta[index], state.gnorm[index] = diag, delta, gnorm
     state.xnorm[index] = np.where(first, xnorm, state.xnorm[index])
     state.lam[index], state.vectors[index], state.c[index] = lam, vectors, c
-    state.need_jacobian[index] = False
     info = state.info[index]
     info = np.where(gnorm <= gtol, 4, info)
     info = np.where(regular | (info != RUNNING), info, RANK_DEFICIENT)
@@ -193,9 +201,10 @@ def _from_qr(problems, index, x, evaluation, scale):
 
 
 def _trial_step(problems, state: _State, index: np.ndarray, ftol: float, xtol: float,
-                maxfev: int) -> None:
+                maxfev: int):
     """The inner loop's body for problems ``index``: lmpar, a trial point, its residual,
-    the step-bound update, acceptance and the convergence tests."""
+    the step-bound update, acceptance and the convergence tests; returns the problems whose
+    trial point was accepted and their evaluation there."""
     lam, c = state.lam[index], state.c[index]
     delta, par, diag = state.delta[index], state.par[index], state.diag[index]
     fnorm, first = state.fnorm[index], state.first[index]
@@ -228,13 +237,11 @@ def _trial_step(problems, state: _State, index: np.ndarray, ftol: float, xtol: f
     rows = np.flatnonzero(success)
     accepted = index[rows]
     state.x[accepted] = trial[rows]
-    state.evaluation.put(accepted, evaluation, rows)
     state.fnorm[accepted] = fnorm1[rows]
     xnorm = state.xnorm[index]
     xnorm[rows] = np.sqrt(((diag[rows] * trial[rows]) ** 2).sum(axis=1))
     state.xnorm[index] = xnorm
     state.first[accepted] = False
-    state.need_jacobian[accepted] = True
     state.delta[index], state.par[index] = delta, par
     small = (np.abs(actred) <= ftol) & (prered <= ftol) & (0.5 * ratio <= 1.0)
     info = np.where(small, 1, RUNNING)
@@ -247,6 +254,7 @@ def _trial_step(problems, state: _State, index: np.ndarray, ftol: float, xtol: f
     stringent = np.where(delta <= _EPSMCH * xnorm, 7, stringent)
     stringent = np.where(state.gnorm[index] <= _EPSMCH, 8, stringent)
     state.info[index] = np.where(info != RUNNING, info, stringent)
+    return accepted, (evaluation if rows.size == index.size else evaluation.take(rows))
 
 
 __all__ = ["MAX_CONDITION", "NOT_FINITE", "RANK_DEFICIENT", "RUNNING", "lmder"]
