@@ -202,7 +202,7 @@ def test_residuals_and_normal_equations_by_blocks_are_the_explicit_ones():
         residual = model.residual(vector)
         rows = model.jacobian_rows(vector)
         slots = problems.slots[p]
-        got = problems.full_residual(p, evaluation.blocks[p], evaluation.extra[p])
+        got = problems.full_residual(p, *evaluation.residual(p))
         np.testing.assert_allclose(got, residual, rtol=0, atol=1e-13 * np.abs(residual).max())
         assert evaluation.fnorm[p] == pytest.approx(np.linalg.norm(residual), rel=1e-13)
         want = rows @ rows.T

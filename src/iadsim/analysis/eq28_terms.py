@@ -30,7 +30,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-from iadsim.analysis import fit
+from iadsim.analysis import eq28_kernels, fit
 
 #: Samples per block (the fine grid).
 BLOCK = 64
@@ -59,20 +59,10 @@ def _nonzeros():
                for m in range(2) for r, q, v, sign in per_mode]
     entries.append((OFFSET_SLOT, OFFSET_SLOT, 12, 1.0))
     rows, fine, vectors, signs = (np.array(column) for column in zip(*entries, strict=True))
-    gather = np.zeros((rows.size, SLOTS))
-    gather[np.arange(rows.size), rows] = 1.0
-    return fine.astype(int), vectors.astype(int), signs, gather
+    return rows.astype(np.int64), fine.astype(np.int64), vectors.astype(np.int64), signs
 
 
-_FINE, _VECTOR, _SIGN, _GATHER = _nonzeros()
-_SIGNS = np.outer(_SIGN, _SIGN)
-
-
-def _rows(array: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """``array[index]``, without a copy when ``index`` is every row in order."""
-    if index.size == array.shape[0] and (index.size == 0 or index[-1] == index.size - 1):
-        return array
-    return array[index]
+_ROW, _FINE, _VECTOR, _SIGN = _nonzeros()
 
 
 def slots_of(kinds: tuple[bool, ...], offset: bool) -> list[int]:
@@ -89,20 +79,21 @@ def blockable(time: np.ndarray) -> bool:
 
 
 class Evaluation:
-    """The terms and residuals of problems at their points (rows: problems)."""
+    """The residuals of problems at their points: on the blocks (rows, blocks, BLOCK) and
+    at the extra samples (rows, extra), problem ``r``'s in row ``rows[r]`` (a subset is
+    taken without copying them), and their norms ``fnorm`` (one per problem)."""
 
-    FIELDS = ("coarse", "fine", "extra_z", "u", "u_extra", "blocks", "extra", "fnorm")
-
-    def __init__(self, *values) -> None:
-        for name, value in zip(self.FIELDS, values, strict=True):
-            setattr(self, name, value)
-
-    @property
-    def terms(self):
-        return self.coarse, self.fine, self.extra_z, self.u, self.u_extra
+    def __init__(self, blocks: np.ndarray, extra: np.ndarray, fnorm: np.ndarray,
+                 rows: np.ndarray | None = None) -> None:
+        self.blocks, self.extra, self.fnorm = blocks, extra, fnorm
+        self.rows = np.arange(fnorm.size) if rows is None else rows
 
     def take(self, rows: np.ndarray) -> Evaluation:
-        return Evaluation(*(getattr(self, name)[rows] for name in self.FIELDS))
+        return Evaluation(self.blocks, self.extra, self.fnorm[rows], self.rows[rows])
+
+    def residual(self, r: int) -> tuple[np.ndarray, np.ndarray]:
+        """Problem ``r``'s (block residuals, extra residuals)."""
+        return self.blocks[self.rows[r]], self.extra[self.rows[r]]
 
 
 class Problems:
@@ -128,12 +119,6 @@ class Problems:
             raise ValueError("a record with more than one point off its uniform grid")
         self.step = np.array([float(time[1]) for time, _ in records])
         self.duration = np.array([float(time[-1]) for time, _ in records])
-        self.block_mask = np.arange(width)[None, :] < self.blocks[:, None]
-        self.extra_mask = np.arange(extra_width)[None, :] < extra[:, None]
-        # Padding holds t = 0 (finite exponentials) and is masked out of every sum.
-        self.coarse_t = np.where(self.block_mask, np.arange(width)[None, :]
-                                 * (BLOCK * self.step)[:, None], 0.0)
-        self.fine_t = np.arange(BLOCK)[None, :] * self.step[:, None]
         self.extra_t = np.zeros((count, extra_width))
         self.signal_blocks = np.zeros((count, width, BLOCK))
         self.signal_extra = np.zeros((count, extra_width))
@@ -144,6 +129,7 @@ class Problems:
             self.signal_extra[p, :extra[p]] = signal[s:]
         self.split = split
         self.extra = extra
+        self.on_grid = uniform - split  # (extra samples on the grid: the partial block)
         self._models: dict[int, fit._Model] = {}
 
     # ------------------------------------------------------------------ layout
@@ -161,7 +147,7 @@ class Problems:
     def full_residual(self, p: int, blocks: np.ndarray, extra: np.ndarray) -> np.ndarray:
         """Problem ``p``'s residual at its samples, from the block layout."""
         return np.concatenate([blocks[:self.blocks[p]].ravel(),
-                               extra[:self.extra_mask[p].sum()]])
+                               extra[:self.extra[p]]])
 
     def _reference(self, p: int) -> fit._Model:
         if p not in self._models:
@@ -178,61 +164,21 @@ class Problems:
         growth = x[:, [0, 4]] * self.duration[index][:, None]
         return np.any(growth > fit.MAX_GROWTH, axis=1)
 
-    # ------------------------------------------------------------------ terms
-
-    def terms(self, index: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, ...]:
-        """(coarse Zc (n, 2, blocks), fine Zf (n, 2, BLOCK), extra z (n, 2, extra),
-        U = (s + i c) Zc, (s + i c) z at the extra samples) of problems ``index`` at slots
-        ``x``.  Zf and Zc are running products of e^{(B + i w) dt} and e^{(B + i w) K dt}
-        (within ~BLOCK ulp of the exponentials: complex exp cost 60 ns a value here)."""
-        poles = x[:, [0, 4]] + 1j * x[:, [1, 5]]  # (n, 2)
-        amplitude = (x[:, [3, 7]] + 1j * x[:, [2, 6]])[:, :, None]
-        step = self.step[index][:, None]
-        fine = np.empty((index.size, 2, BLOCK), dtype=complex)
-        fine[:, :, 0] = 1.0
-        fine[:, :, 1:] = np.exp(poles * step)[:, :, None]
-        np.cumprod(fine, axis=2, out=fine)
-        width = self.coarse_t.shape[1]
-        coarse = np.empty((index.size, 2, width), dtype=complex)
-        coarse[:, :, 0] = 1.0
-        mask = self.block_mask[index][:, None, :]
-        coarse[:, :, 1:] = np.where(mask[:, :, 1:], np.exp(poles * (BLOCK * step))[:, :, None],
-                                    1.0)  # (padding: the last block's factor, finite)
-        np.cumprod(coarse, axis=2, out=coarse)
-        coarse *= mask  # (then 0)
-        extra = np.exp(poles[:, :, None] * self.extra_t[index][:, None, :])
-        return coarse, fine, extra, amplitude * coarse, amplitude * extra
-
     # ------------------------------------------------------------------ residual
 
     def evaluate(self, index: np.ndarray, x: np.ndarray) -> Evaluation:
-        """Terms, residuals and residual norms of problems ``index`` at slots ``x``."""
-        terms = self.terms(index, x)
-        blocks, extra = self.residual(index, x, terms)
-        fnorm = np.sqrt(np.einsum("njk,njk->n", blocks, blocks)
-                        + np.einsum("nk,nk->n", extra, extra))
-        return Evaluation(*terms, blocks, extra, fnorm)
-
-    def residual(self, index: np.ndarray, x: np.ndarray, terms):
-        """(block residuals (n, blocks, BLOCK), extra residuals (n, extra)) of problems
-        ``index`` at slots ``x`` with their :meth:`terms`; padding is 0."""
-        _, fine, _, u, u_extra = terms
-        offset = x[:, OFFSET_SLOT]
-        coefficients = np.stack([u[:, 0].imag, u[:, 0].real, u[:, 1].imag, u[:, 1].real],
-                                axis=2)  # (n, blocks, 4)
-        fine_rows = np.stack([fine[:, 0].real, fine[:, 0].imag, fine[:, 1].real,
-                              fine[:, 1].imag], axis=1)  # (n, 4, BLOCK)
-        blocks = coefficients @ fine_rows
-        blocks -= _rows(self.signal_blocks, index)
-        extra = u_extra.imag.sum(axis=1) - _rows(self.signal_extra, index)
-        if np.any(offset):  # (elsewhere the padding is 0 already: U and z are 0 there)
-            blocks += offset[:, None, None]
-            blocks *= _rows(self.block_mask, index)[:, :, None]
-            extra += offset[:, None]
-        extra *= _rows(self.extra_mask, index)
-        for row in np.flatnonzero(self._clipped(index, x)):
+        """Residuals and residual norms of problems ``index`` at slots ``x`` (padding 0)."""
+        n = index.size
+        blocks = np.empty((n, self.signal_blocks.shape[1], BLOCK))
+        extra, fnorm = np.empty((n, self.signal_extra.shape[1])), np.empty(n)
+        clipped = self._clipped(index, x)
+        eq28_kernels.residuals(np.ascontiguousarray(x), index, clipped, self.step,
+                               self.blocks, self.extra, self.on_grid, self.extra_t,
+                               self.signal_blocks, self.signal_extra, blocks, extra, fnorm)
+        for row in np.flatnonzero(clipped):
             self._reference_residual(int(index[row]), x[row], blocks[row], extra[row])
-        return blocks, extra
+            fnorm[row] = np.sqrt(np.sum(blocks[row] ** 2) + np.sum(extra[row] ** 2))
+        return Evaluation(blocks, extra, fnorm)
 
     def _reference_residual(self, p, x, blocks, extra) -> None:
         with np.errstate(over="ignore", invalid="ignore"):
@@ -250,51 +196,23 @@ class Problems:
 
         With row a on the blocks = sum_e sign_e V[v_e] x F[q_e] (:func:`_nonzeros`):
         (J^T J)_ab = sum_{e in a, e' in b} sign_e sign_e' (V V^T)[v_e, v_e'] (F F^T)[q_e, q_e']
-        and (J^T f)_a = sum_{e in a} sign_e (V P)[v_e, q_e] with P_j = F f_j.
+        and (J^T f)_a = sum_{e in a} sign_e (V P)[v_e, q_e] with P_j = F f_j, plus the
+        extra samples' rows term by term (:func:`iadsim.analysis.eq28_kernels.normal_equations`).
         """
-        coarse, fine, z_extra, u, u_extra = evaluation.terms
-        blocks, extra = evaluation.blocks, evaluation.extra
-        matrix, vectors = self._factors(index, evaluation)
-        # (Products over the padded block and extra axes are NN products of contiguous
-        # operands, whose sums the trailing zeros do not change: A @ A^T goes to syrk, whose
-        # rounding depends on the padded length, i.e. on the other problems of a batch.)
-        gram_v = vectors @ np.ascontiguousarray(vectors.transpose(0, 2, 1))
-        gram_f = matrix @ matrix.transpose(0, 2, 1)
-        products = (gram_v[:, _VECTOR[:, None], _VECTOR[None, :]]
-                    * gram_f[:, _FINE[:, None], _FINE[None, :]]) * _SIGNS
-        normal = (_GATHER.T @ products) @ _GATHER
-        projected = vectors @ (blocks @ matrix.transpose(0, 2, 1))  # V P
-        gradient = (projected[:, _VECTOR, _FINE] * _SIGN) @ _GATHER
-        extra_rows = self._extra_rows(index, z_extra, u_extra)
-        normal += extra_rows @ np.ascontiguousarray(extra_rows.transpose(0, 2, 1))
-        gradient += (extra_rows @ extra[:, :, None])[:, :, 0]
-        for row in np.flatnonzero(self._clipped(index, x)):
-            normal[row], gradient[row] = self._reference_normal(int(index[row]), x[row],
-                                                                blocks[row], extra[row])
+        n = index.size
+        normal, gradient = np.empty((n, SLOTS, SLOTS)), np.empty((n, SLOTS))
+        clipped = self._clipped(index, x)
+        eq28_kernels.normal_equations(
+            np.ascontiguousarray(x), index, clipped, self.step, self.blocks, self.extra,
+            self.on_grid, self.extra_t, evaluation.blocks, evaluation.extra, evaluation.rows,
+            _ROW, _FINE, _VECTOR, _SIGN, normal, gradient)
+        for row in np.flatnonzero(clipped):
+            normal[row], gradient[row] = self._reference_normal(
+                int(index[row]), x[row], *evaluation.residual(row))
         inactive = ~self.active[index]
         normal[inactive[:, :, None] | inactive[:, None, :]] = 0.0
         gradient[inactive] = 0.0
         return normal, gradient
-
-    def _factors(self, index: np.ndarray, evaluation: Evaluation):
-        """(F (n, 9, BLOCK), V (n, 13, blocks)) of :func:`_nonzeros`."""
-        coarse, fine, _, u, _ = evaluation.terms
-        n, width = index.size, coarse.shape[2]
-        matrix = np.empty((n, SLOTS, BLOCK))
-        per_mode = matrix[:, :8].reshape(n, 2, 4, BLOCK)
-        per_mode[:, :, 0], per_mode[:, :, 1] = fine.real, fine.imag
-        np.multiply(per_mode[:, :, :2], self.fine_t[index][:, None, None, :],
-                    out=per_mode[:, :, 2:])
-        matrix[:, OFFSET_SLOT] = 1.0
-        vectors = np.empty((n, 13, width))
-        tc = self.coarse_t[index][:, None, :]
-        by_mode = vectors[:, :12].reshape(n, 2, 6, width)
-        np.multiply(tc, u.imag, out=by_mode[:, :, 0])
-        np.multiply(tc, u.real, out=by_mode[:, :, 1])
-        by_mode[:, :, 2], by_mode[:, :, 3] = u.imag, u.real
-        by_mode[:, :, 4], by_mode[:, :, 5] = coarse.real, coarse.imag
-        vectors[:, 12] = self.block_mask[index]
-        return matrix, vectors
 
     def scaled_r(self, index: np.ndarray, x: np.ndarray, evaluation: Evaluation,
                  scale: np.ndarray):
@@ -302,54 +220,28 @@ class Problems:
         [J D^-1 | f] (D = diag(``scale``); an inactive slot's column is a unit vector of
         its own), without forming J: on the blocks J^T = F^T C_j^T with F^T = Q_F R_F, so
         J = diag(Q_F) [R_F C_j^T]_j and R is that of the stacked 9 x 9 blocks (orthogonal
-        transformations only: MINPACK's accuracy where J^T J is ill-conditioned)."""
+        transformations only: MINPACK's accuracy where J^T J is ill-conditioned;
+        :func:`iadsim.analysis.eq28_kernels.scaled_r`)."""
         n = index.size
-        matrix, vectors = self._factors(index, evaluation)
-        q_f, r_f = np.linalg.qr(matrix.transpose(0, 2, 1))  # (n, BLOCK, 9), (n, 9, 9)
-        width = vectors.shape[2]
-        stacked = np.zeros((n, SLOTS, SLOTS, width))  # (column a, row i, block j)
-        r_entries = r_f[:, :, _FINE] * _SIGN  # (n, 9, entries)
-        v_entries = vectors[:, _VECTOR]  # (n, entries, blocks)
-        for slot in range(SLOTS):
-            chosen = np.flatnonzero(_GATHER[:, slot])
-            stacked[:, slot] = r_entries[:, :, chosen] @ v_entries[:, chosen]
-        extra_rows = self._extra_rows(index, evaluation.extra_z, evaluation.u_extra)
-        inactive = ~self.active[index]
-        columns = np.concatenate([stacked.transpose(0, 3, 2, 1).reshape(n, width * SLOTS,
-                                                                        SLOTS),
-                                  extra_rows.transpose(0, 2, 1)], axis=1) / scale[:, None, :]
-        columns[np.broadcast_to(inactive[:, None, :], columns.shape)] = 0.0
-        projected = (evaluation.blocks @ q_f).reshape(n, width * SLOTS)
-        residual = np.concatenate([projected, evaluation.extra], axis=1)
-        system = np.concatenate([columns, residual[:, :, None]], axis=2)
+        r, qtf = np.empty((n, SLOTS, SLOTS)), np.empty((n, SLOTS))
         clipped = self._clipped(index, x)
-        r = np.empty((n, SLOTS + 1, SLOTS + 1))
-        for row, p in enumerate(index.tolist()):
+        inactive = ~self.active[index]
+        eq28_kernels.scaled_r(
+            np.ascontiguousarray(x), index, clipped, self.step, self.blocks, self.extra,
+            self.on_grid, self.extra_t, evaluation.blocks, evaluation.extra, evaluation.rows,
+            inactive,
+            np.ascontiguousarray(scale, dtype=float), _ROW, _FINE, _VECTOR, _SIGN, r, qtf)
+        for row in np.flatnonzero(clipped):
+            p = int(index[row])
+            full = self.full_residual(p, *evaluation.residual(row))
+            own = np.column_stack([(self.jacobian_rows(p, x[row]) / scale[row][:, None]).T,
+                                   full])
+            own[:, :SLOTS][:, inactive[row]] = 0.0
             units = np.zeros((SLOTS, SLOTS + 1))
             units[np.arange(SLOTS), np.arange(SLOTS)] = inactive[row]
-            if clipped[row]:
-                full = self.full_residual(p, evaluation.blocks[row], evaluation.extra[row])
-                own = np.column_stack([(self.jacobian_rows(p, x[row]) / scale[row][:, None]).T,
-                                       full])
-                own[:, :SLOTS][:, inactive[row]] = 0.0
-            else:  # (the problem's own rows only: its QR does not depend on the batch)
-                blocks_end, extra_start = SLOTS * int(self.blocks[p]), SLOTS * width
-                own = np.concatenate([system[row, :blocks_end],
-                                      system[row, extra_start:extra_start + self.extra[p]]])
-            r[row] = np.triu(lapack.dgeqrf(np.vstack([own, units]))[0][:SLOTS + 1])
-        return r[:, :SLOTS, :SLOTS], r[:, :SLOTS, SLOTS]
-
-    def _extra_rows(self, index, z_extra, u_extra) -> np.ndarray:
-        n, width = index.size, z_extra.shape[2]
-        rows = np.empty((n, SLOTS, width))
-        per_mode = rows[:, :8].reshape(n, 2, 4, width)
-        te = self.extra_t[index][:, None, :]
-        np.multiply(u_extra.imag, te, out=per_mode[:, :, 0])
-        np.multiply(u_extra.real, te, out=per_mode[:, :, 1])
-        per_mode[:, :, 2], per_mode[:, :, 3] = z_extra.real, z_extra.imag
-        rows[:, OFFSET_SLOT] = 1.0
-        rows *= self.extra_mask[index][:, None, :]
-        return rows
+            factor = np.triu(lapack.dgeqrf(np.vstack([own, units]))[0][:SLOTS + 1])
+            r[row], qtf[row] = factor[:SLOTS, :SLOTS], factor[:SLOTS, SLOTS]
+        return r, qtf
 
     def jacobian_rows(self, p: int, x: np.ndarray) -> np.ndarray:
         """Problem ``p``'s Jacobian in slot order (9 x samples; inactive rows 0), from the

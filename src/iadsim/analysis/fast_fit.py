@@ -75,7 +75,7 @@ def _refine_batch(items: list[Prepared]) -> list[list]:
         # and at 0.547 on later calls in the same process.)
         modes = [tuple(float(v) for v in mode)
                  for mode in reference._unpack(problems.params(p, x[p]), kinds[p])]
-        residual = problems.full_residual(p, evaluation.blocks[p], evaluation.extra[p])
+        residual = problems.full_residual(p, *evaluation.residual(p))
         refined[record][index] = (modes, 0.0, residual)
     return refined
 
