@@ -9,11 +9,14 @@ STAMP := $(VENV)/.installed
 # uv resolves and installs the same versions as pip in a fraction of the time; pip is the
 # fallback where uv cannot be installed.  --compile-bytecode as pip does: where
 # PYTHONDONTWRITEBYTECODE is set, every process would otherwise compile its imports anew.
+# Then the eq-28 fit's numba kernels are compiled once into their cache, so that parallel
+# sweep workers and test processes load them instead of each compiling them.
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	($(BIN)/pip install --quiet uv && \
 	  $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e ".[test]") || \
 	  $(BIN)/pip install --quiet -e ".[test]"
+	$(BIN)/python -c "from iadsim.analysis.fast_fit import compile_kernels; compile_kernels()"
 	touch $(STAMP)
 
 run: $(STAMP)

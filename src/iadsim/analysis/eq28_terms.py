@@ -22,13 +22,14 @@ are added term by term.  Residuals and normal equations agree with
 :class:`iadsim.analysis.fit._Model` to a few ulp (``tests/unit/test_fast_fit.py``).
 
 Where a trial point makes a mode grow beyond the limit at which that model clips the
-exponential, the problem is evaluated by that model itself (see :meth:`Problems._clipped`).
+exponential, the problem is evaluated as that model evaluates it, sample by sample
+(:func:`iadsim.analysis.eq28_kernels.clipped`).  The loops themselves are compiled
+(:mod:`iadsim.analysis.eq28_kernels`); this module lays the problems out for them.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import lapack
 
 from iadsim.analysis import eq28_kernels, fit
 
@@ -79,21 +80,15 @@ def blockable(time: np.ndarray) -> bool:
 
 
 class Evaluation:
-    """The residuals of problems at their points: on the blocks (rows, blocks, BLOCK) and
-    at the extra samples (rows, extra), problem ``r``'s in row ``rows[r]`` (a subset is
-    taken without copying them), and their norms ``fnorm`` (one per problem)."""
+    """The residuals of problems at their points (rows: problems): on the blocks
+    (n, blocks, BLOCK), at the extra samples (n, extra), and their norms (n)."""
 
-    def __init__(self, blocks: np.ndarray, extra: np.ndarray, fnorm: np.ndarray,
-                 rows: np.ndarray | None = None) -> None:
+    def __init__(self, blocks: np.ndarray, extra: np.ndarray, fnorm: np.ndarray) -> None:
         self.blocks, self.extra, self.fnorm = blocks, extra, fnorm
-        self.rows = np.arange(fnorm.size) if rows is None else rows
-
-    def take(self, rows: np.ndarray) -> Evaluation:
-        return Evaluation(self.blocks, self.extra, self.fnorm[rows], self.rows[rows])
 
     def residual(self, r: int) -> tuple[np.ndarray, np.ndarray]:
         """Problem ``r``'s (block residuals, extra residuals)."""
-        return self.blocks[self.rows[r]], self.extra[self.rows[r]]
+        return self.blocks[r], self.extra[r]
 
 
 class Problems:
@@ -112,8 +107,7 @@ class Problems:
         self.blocks = uniform // BLOCK
         split = self.blocks * BLOCK
         extra = np.array([time.size for time, _ in records]) - split
-        # The extra samples (a partial block and at most one appended point) are at most
-        # BLOCK; a fixed width keeps every sum over them independent of the other problems.
+        # The extra samples: a partial block and at most one appended point.
         width, extra_width = int(self.blocks.max()), BLOCK
         if int(extra.max()) > extra_width:
             raise ValueError("a record with more than one point off its uniform grid")
@@ -127,10 +121,13 @@ class Problems:
             self.signal_blocks[p, :self.blocks[p]] = signal[:s].reshape(-1, BLOCK)
             self.extra_t[p, :extra[p]] = time[s:]
             self.signal_extra[p, :extra[p]] = signal[s:]
-        self.split = split
         self.extra = extra
         self.on_grid = uniform - split  # (extra samples on the grid: the partial block)
-        self._models: dict[int, fit._Model] = {}
+        #: The arrays the compiled loops read (:mod:`iadsim.analysis.eq28_kernels`).
+        self.data = (self.step, self.blocks.astype(np.int64), extra.astype(np.int64),
+                     self.on_grid.astype(np.int64), self.extra_t, self.signal_blocks,
+                     self.signal_extra, self.duration, self.active)
+        self.tables = (_ROW, _FINE, _VECTOR, _SIGN)
 
     # ------------------------------------------------------------------ layout
 
@@ -146,49 +143,23 @@ class Problems:
 
     def full_residual(self, p: int, blocks: np.ndarray, extra: np.ndarray) -> np.ndarray:
         """Problem ``p``'s residual at its samples, from the block layout."""
-        return np.concatenate([blocks[:self.blocks[p]].ravel(),
-                               extra[:self.extra[p]]])
+        return np.concatenate([blocks[:self.blocks[p]].ravel(), extra[:self.extra[p]]])
 
-    def _reference(self, p: int) -> fit._Model:
-        if p not in self._models:
-            time, signal = self.records[p]
-            self._models[p] = fit._Model(fit._Samples(time), signal, self.kinds[p],
-                                         self.offsets[p])
-        return self._models[p]
+    def evaluation(self, blocks: np.ndarray, extra: np.ndarray, fnorm: np.ndarray
+                   ) -> Evaluation:
+        return Evaluation(blocks, extra, fnorm)
 
-    def _clipped(self, index: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Which problems the reference model evaluates with an exponential clipped at
-        its growth limit e^MAX_GROWTH (evaluated by that model here).  Its other clip, of
-        a decay beyond e^(-10 MAX_GROWTH) = 1e-261, is not reproduced: the blocks keep
-        decaying, which changes the model by less than 1e-261 times the mode's amplitude."""
-        growth = x[:, [0, 4]] * self.duration[index][:, None]
-        return np.any(growth > fit.MAX_GROWTH, axis=1)
-
-    # ------------------------------------------------------------------ residual
+    # ------------------------------------------------------------------ one call per problem
 
     def evaluate(self, index: np.ndarray, x: np.ndarray) -> Evaluation:
         """Residuals and residual norms of problems ``index`` at slots ``x`` (padding 0)."""
         n = index.size
         blocks = np.empty((n, self.signal_blocks.shape[1], BLOCK))
         extra, fnorm = np.empty((n, self.signal_extra.shape[1])), np.empty(n)
-        clipped = self._clipped(index, x)
-        eq28_kernels.residuals(np.ascontiguousarray(x), index, clipped, self.step,
-                               self.blocks, self.extra, self.on_grid, self.extra_t,
-                               self.signal_blocks, self.signal_extra, blocks, extra, fnorm)
-        for row in np.flatnonzero(clipped):
-            self._reference_residual(int(index[row]), x[row], blocks[row], extra[row])
-            fnorm[row] = np.sqrt(np.sum(blocks[row] ** 2) + np.sum(extra[row] ** 2))
+        for row, p in enumerate(index.tolist()):
+            fnorm[row] = eq28_kernels.residual(np.array(x[row], dtype=float), p, self.data,
+                                               blocks[row], extra[row])
         return Evaluation(blocks, extra, fnorm)
-
-    def _reference_residual(self, p, x, blocks, extra) -> None:
-        with np.errstate(over="ignore", invalid="ignore"):
-            full = self._reference(p).residual(self.params(p, x))
-        s = int(self.split[p])
-        blocks[:], extra[:] = 0.0, 0.0  # (the padding too: the blocks overflowed there)
-        blocks[:self.blocks[p]] = full[:s].reshape(-1, BLOCK)
-        extra[:full.size - s] = full[s:]
-
-    # ------------------------------------------------------------------ normal equations
 
     def normal_equations(self, index: np.ndarray, x: np.ndarray, evaluation: Evaluation):
         """(J^T J (n, 9, 9), J^T f (n, 9)) of problems ``index`` at slots ``x`` and their
@@ -201,17 +172,10 @@ class Problems:
         """
         n = index.size
         normal, gradient = np.empty((n, SLOTS, SLOTS)), np.empty((n, SLOTS))
-        clipped = self._clipped(index, x)
-        eq28_kernels.normal_equations(
-            np.ascontiguousarray(x), index, clipped, self.step, self.blocks, self.extra,
-            self.on_grid, self.extra_t, evaluation.blocks, evaluation.extra, evaluation.rows,
-            _ROW, _FINE, _VECTOR, _SIGN, normal, gradient)
-        for row in np.flatnonzero(clipped):
-            normal[row], gradient[row] = self._reference_normal(
-                int(index[row]), x[row], *evaluation.residual(row))
-        inactive = ~self.active[index]
-        normal[inactive[:, :, None] | inactive[:, None, :]] = 0.0
-        gradient[inactive] = 0.0
+        for row, p in enumerate(index.tolist()):
+            eq28_kernels.normal_equations(np.array(x[row], dtype=float), p, self.data,
+                                          self.tables, *evaluation.residual(row), normal[row],
+                                          gradient[row])
         return normal, gradient
 
     def scaled_r(self, index: np.ndarray, x: np.ndarray, evaluation: Evaluation,
@@ -224,41 +188,11 @@ class Problems:
         :func:`iadsim.analysis.eq28_kernels.scaled_r`)."""
         n = index.size
         r, qtf = np.empty((n, SLOTS, SLOTS)), np.empty((n, SLOTS))
-        clipped = self._clipped(index, x)
-        inactive = ~self.active[index]
-        eq28_kernels.scaled_r(
-            np.ascontiguousarray(x), index, clipped, self.step, self.blocks, self.extra,
-            self.on_grid, self.extra_t, evaluation.blocks, evaluation.extra, evaluation.rows,
-            inactive,
-            np.ascontiguousarray(scale, dtype=float), _ROW, _FINE, _VECTOR, _SIGN, r, qtf)
-        for row in np.flatnonzero(clipped):
-            p = int(index[row])
-            full = self.full_residual(p, *evaluation.residual(row))
-            own = np.column_stack([(self.jacobian_rows(p, x[row]) / scale[row][:, None]).T,
-                                   full])
-            own[:, :SLOTS][:, inactive[row]] = 0.0
-            units = np.zeros((SLOTS, SLOTS + 1))
-            units[np.arange(SLOTS), np.arange(SLOTS)] = inactive[row]
-            factor = np.triu(lapack.dgeqrf(np.vstack([own, units]))[0][:SLOTS + 1])
-            r[row], qtf[row] = factor[:SLOTS, :SLOTS], factor[:SLOTS, SLOTS]
+        for row, p in enumerate(index.tolist()):
+            eq28_kernels.scaled_r(np.array(x[row], dtype=float), p, self.data, self.tables,
+                                  *evaluation.residual(row),
+                                  np.array(scale[row], dtype=float), r[row], qtf[row])
         return r, qtf
-
-    def jacobian_rows(self, p: int, x: np.ndarray) -> np.ndarray:
-        """Problem ``p``'s Jacobian in slot order (9 x samples; inactive rows 0), from the
-        reference model."""
-        model = self._reference(p)
-        params = self.params(p, x)
-        with np.errstate(over="ignore", invalid="ignore"):
-            model.residual(params)
-            rows = model.jacobian_rows(params)
-        out = np.zeros((SLOTS, rows.shape[1]))
-        out[self.slots[p]] = rows
-        return out
-
-    def _reference_normal(self, p, x, blocks, extra):
-        rows = self.jacobian_rows(p, x)
-        residual = self.full_residual(p, blocks, extra)
-        return rows @ rows.T, rows @ residual
 
 
 __all__ = ["BLOCK", "OFFSET_SLOT", "Problems", "SLOTS", "blockable", "slots_of"]

@@ -120,4 +120,13 @@ def fit_many(series: Iterable, *, r2_threshold: float = reference.PAPER_R2_THRES
     return results
 
 
-__all__ = ["RECORDS_PER_BATCH", "fit_many"]
+def compile_kernels() -> None:
+    """Compile the refinement's kernels, or load them from numba's cache (about 40 s of
+    compilation once per machine and source version, then ~0.5 s per process): ``make``
+    calls this after installing, so that sweep workers and test processes start warm."""
+    time = np.arange(1000) / 200.0
+    alpha = np.exp(-0.2 * time) * np.cos(4.0 * time) + 0.3 * np.exp(-time) * np.cos(25.0 * time)
+    fit_many([(time, alpha)])
+
+
+__all__ = ["RECORDS_PER_BATCH", "compile_kernels", "fit_many"]

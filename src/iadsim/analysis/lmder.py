@@ -1,5 +1,5 @@
-"""MINPACK's Levenberg-Marquardt (``lmder``, More 1978) on the normal equations, for many
-least-squares problems at once.
+"""MINPACK's Levenberg-Marquardt (``lmder``, More 1978) on the normal equations, compiled,
+for the eq-28 refinement problems of :class:`iadsim.analysis.eq28_terms.Problems`.
 
 MINPACK factors the m x n Jacobian J = Q R at every Jacobian evaluation; everything its
 iteration then does (the Gauss-Newton step, the bounds and Newton corrections of the
@@ -11,12 +11,14 @@ rank).  In MINPACK's scaled variables y = D x, with D^-1 J^T J D^-1 = V diag(lam
 c = V^T D^-1 J^T f, every quantity ``lmpar`` needs is a sum over the eigenvalues:
 y(par) = V c / (lam + par), ||y||^2 = sum c^2 / (lam + par)^2, and its Newton
 correction's ||S^-T P^T D w||^2 (w = D^2 x / ||D x||) = sum c^2 / (lam + par)^3 / ||y||^2.
-So the problems advance together, one residual evaluation each per pass, as arrays.
+The residuals and normal equations come from :mod:`iadsim.analysis.eq28_kernels` (by
+blocks of the time grid, without forming J); each problem is iterated to its end in
+compiled code, one after another.
 
 J^T J squares cond(J).  Where the scaled normal matrix's condition exceeds
 ``MAX_CONDITION``, its eigenvalues and c come from the QR factorisation of the problem's
 scaled Jacobian instead (the accuracy MINPACK has); a Jacobian that is singular even so
-ends the problem with ``RANK_DEFICIENT``.
+ends the problem with ``RANK_DEFICIENT`` at its last accepted point.
 
 Constants, tests and their order are those of ``lmder.f`` and ``lmpar.f`` (MINPACK-1,
 Argonne 1980, ``mode = 1``, ``factor = 100``); the comments name the Fortran variables.
@@ -25,6 +27,11 @@ Argonne 1980, ``mode = 1``, ``factor = 100``); the comments name the Fortran var
 from __future__ import annotations
 
 import numpy as np
+
+from iadsim.analysis import eq28_kernels as terms
+from iadsim.analysis.compiled import fresh_cache, inner, kernel
+from iadsim.analysis.eq28_kernels import SLOTS
+from iadsim.analysis.small_linalg import copy_matrix, copy_vector, singular_pairs, symmetric_eigen
 
 #: Termination codes besides MINPACK's ``info`` (1-8).
 RUNNING = 0
@@ -40,221 +47,265 @@ _DWARF = float(np.finfo(float).tiny)
 _FACTOR = 100.0
 
 
-def _times(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
-    """Each matrix times its vector, as a product of contiguous operands (a problem's bits
-    must not depend on how many problems share the call; einsum's loops do)."""
-    return (np.ascontiguousarray(matrices) @ vectors[:, :, None])[:, :, 0]
+@inner
+def _times(matrix, vector):
+    """matrix @ vector (9 x 9 by 9) as a loop."""
+    out = np.zeros(SLOTS)
+    for a in range(SLOTS):
+        for b in range(SLOTS):
+            out[a] += matrix[a, b] * vector[b]
+    return out
 
 
-def _lmpar(lam: np.ndarray, c2: np.ndarray, delta: np.ndarray, par: np.ndarray
-           ) -> np.ndarray:
-    """``lmpar`` for each problem (rows): the Levenberg-Marquardt parameter for the step
-    bound ``delta``, from the scaled normal matrix's eigenvalues ``lam`` and c^2."""
-    inverse = 1.0 / lam
-    weighted = c2 * inverse * inverse
-    dxnorm = np.sqrt(weighted.sum(axis=1))
+@inner
+def _times_transposed(matrix, vector):
+    """matrix^T @ vector (9 x 9 by 9) as a loop."""
+    out = np.zeros(SLOTS)
+    for a in range(SLOTS):
+        for b in range(SLOTS):
+            out[a] += matrix[b, a] * vector[b]
+    return out
+
+
+@inner
+def _sum_of(values, weights, power):
+    """sum weights / values^power (power 0: sum weights)."""
+    total = 0.0
+    for a in range(SLOTS):
+        total += weights[a] / values[a] ** power if power else weights[a]
+    return total
+
+
+@inner
+def _scaled_norm(diag, vector):
+    """||diag * vector||."""
+    total = 0.0
+    for a in range(SLOTS):
+        total += (diag[a] * vector[a]) ** 2
+    return np.sqrt(total)
+
+
+@inner
+def _finite(values):
+    for value in values.ravel():
+        if not np.isfinite(value):
+            return False
+    return True
+
+
+@inner
+def _lmpar(lam, c2, delta, par):
+    """``lmpar``: the Levenberg-Marquardt parameter for the step bound ``delta``, from the
+    scaled normal matrix's eigenvalues ``lam`` and c^2."""
+    dxnorm = np.sqrt(_sum_of(lam, c2, 2))
     fp = dxnorm - delta
-    gauss_newton = fp <= 0.1 * delta
-    parl = (fp / delta) / ((weighted * inverse).sum(axis=1) / dxnorm ** 2)
-    gnorm = np.sqrt(c2.sum(axis=1))
+    if fp <= 0.1 * delta:
+        return 0.0  # (the Gauss-Newton step is within the bound)
+    parl = (fp / delta) / (_sum_of(lam, c2, 3) / dxnorm ** 2)
+    gnorm = np.sqrt(_sum_of(lam, c2, 0))
     paru = gnorm / delta
-    paru = np.where(paru == 0.0, _DWARF / np.minimum(delta, 0.1), paru)
-    par = np.minimum(np.maximum(par, parl), paru)
-    par = np.where(par == 0.0, gnorm / dxnorm, par)
-    done = gauss_newton.copy()
+    if paru == 0.0:
+        paru = _DWARF / min(delta, 0.1)
+    par = min(max(par, parl), paru)
+    if par == 0.0:
+        par = gnorm / dxnorm
+    shifted = np.empty(SLOTS)
     for iteration in range(1, 11):
-        par = np.where(~done & (par <= 0.0), np.maximum(_DWARF, 0.001 * paru), par)
-        inverse = 1.0 / (lam + par[:, None])
-        weighted = c2 * inverse * inverse
-        dxnorm = np.sqrt(weighted.sum(axis=1))
-        previous, new_fp = fp, dxnorm - delta
-        fp = np.where(done, fp, new_fp)
-        stop = (np.abs(fp) <= 0.1 * delta) | ((parl == 0.0) & (fp <= previous)
-                                               & (previous < 0.0))
-        if iteration == 10:
-            break
-        go = ~done & ~stop
-        if not go.any():
-            break
-        done |= stop
-        parc = (fp / delta) / ((weighted * inverse).sum(axis=1) / dxnorm ** 2)
-        parl = np.where(go & (fp > 0.0), np.maximum(parl, par), parl)
-        paru = np.where(go & (fp < 0.0), np.minimum(paru, par), paru)
-        par = np.where(go, np.maximum(parl, par + parc), par)
-    return np.where(gauss_newton, 0.0, par)
+        if par <= 0.0:
+            par = max(_DWARF, 0.001 * paru)
+        for a in range(SLOTS):
+            shifted[a] = lam[a] + par
+        dxnorm = np.sqrt(_sum_of(shifted, c2, 2))
+        previous, fp = fp, dxnorm - delta
+        if (abs(fp) <= 0.1 * delta or (parl == 0.0 and fp <= previous and previous < 0.0)
+                or iteration == 10):
+            return par
+        parc = (fp / delta) / (_sum_of(shifted, c2, 3) / dxnorm ** 2)
+        if fp > 0.0:
+            parl = max(parl, par)
+        if fp < 0.0:
+            paru = min(paru, par)
+        par = max(parl, par + parc)
+    return par
 
 
-class _State:
-    """Per-problem MINPACK state (rows: problems)."""
-
-    def __init__(self, x: np.ndarray, fnorm: np.ndarray) -> None:
-        n, slots = x.shape
-        self.x = x
-        self.fnorm = fnorm.copy()
-        self.par = np.zeros(n)
-        self.delta = np.zeros(n)
-        self.xnorm = np.zeros(n)
-        self.diag = np.ones((n, slots))
-        self.first = np.ones(n, dtype=bool)  # (iter == 1)
-        self.nfev = np.ones(n, dtype=np.int64)
-        self.info = np.where(np.isfinite(fnorm), RUNNING, NOT_FINITE)
-        self.lam = np.ones((n, slots))
-        self.vectors = np.zeros((n, slots, slots))
-        self.c = np.zeros((n, slots))
-        self.gnorm = np.zeros(n)
+@inner
+def _from_qr(x, p, data, tables, residual_blocks, residual_extra, scale, lam, vectors, c):
+    """lam, V, c (written) from the QR factorisation of the scaled Jacobian, R and Q^T f:
+    with R W = U S (one-sided Jacobi), the scaled normal matrix is W S^2 W^T and
+    c = S U^T Q^T f.  Returns whether R is regular."""
+    r, qtf = np.empty((SLOTS, SLOTS)), np.empty(SLOTS)
+    terms.scaled_r(x, p, data, tables, residual_blocks, residual_extra, scale, r, qtf)
+    finite = _finite(r) and _finite(qtf)
+    if not finite:
+        r = np.eye(SLOTS)
+    sigma, right, projected = singular_pairs(r, qtf)
+    for a in range(SLOTS):
+        lam[a], c[a] = sigma[a] ** 2, projected[a]
+    copy_matrix(right, vectors)
+    return finite and sigma[0] > 0.0
 
 
-def lmder(problems, x0: np.ndarray, *, ftol: float, xtol: float, gtol: float,
-          maxfev: int):
-    """Minimise each problem's ||f(x)||^2 from its row of ``x0`` as MINPACK's ``lmder``
-    (``mode = 1``) does; returns (x, evaluation, info, nfev) per problem.
+@inner
+def _jacobian(x, p, data, tables, residual_blocks, residual_extra, first, diag, fnorm,
+              lam, vectors, c):
+    """The outer loop's head: the Jacobian, the scaling, the scaled normal matrix's
+    eigen-decomposition (lam, V, c written) and diag updated.  Returns (gnorm, regular,
+    xnorm, delta), the last two meaningful on the first iteration."""
+    active = data[8][p]
+    normal, gradient = np.empty((SLOTS, SLOTS)), np.empty(SLOTS)
+    terms.normal_equations(x, p, data, tables, residual_blocks, residual_extra, normal,
+                           gradient)
+    finite = _finite(normal) and _finite(gradient)
+    acnorm = np.empty(SLOTS)  # (wa2)
+    for a in range(SLOTS):
+        acnorm[a] = np.sqrt(max(normal[a, a], 0.0))
+    xnorm = delta = 0.0
+    if first:
+        for a in range(SLOTS):
+            diag[a] = 1.0 if acnorm[a] == 0.0 else acnorm[a]
+        xnorm = _scaled_norm(diag, x)
+        delta = _FACTOR if xnorm == 0.0 else _FACTOR * xnorm
+    gnorm = 0.0
+    if fnorm != 0.0:
+        for a in range(SLOTS):
+            if acnorm[a] != 0.0:
+                gnorm = max(gnorm, abs(gradient[a] / fnorm) / acnorm[a])
+    scale = np.ones(SLOTS)
+    for a in range(SLOTS):
+        diag[a] = max(diag[a], acnorm[a])
+        if active[a]:
+            scale[a] = diag[a]
+    scaled = np.eye(SLOTS)
+    scaled_gradient = np.zeros(SLOTS)
+    if finite:
+        for a in range(SLOTS):
+            if active[a]:
+                scaled_gradient[a] = gradient[a] / scale[a]
+                for b in range(SLOTS):
+                    if active[b]:
+                        scaled[a, b] = normal[a, b] / (scale[a] * scale[b])
+    values, eigenvectors = symmetric_eigen(scaled)
+    copy_vector(values, lam)
+    copy_matrix(eigenvectors, vectors)
+    copy_vector(_times_transposed(vectors, scaled_gradient), c)
+    regular = lam[0] * MAX_CONDITION > lam[SLOTS - 1] and lam[SLOTS - 1] > 0.0 and finite
+    if finite and not regular:
+        regular = _from_qr(x, p, data, tables, residual_blocks, residual_extra, scale, lam,
+                           vectors, c)
+    return gnorm, regular, xnorm, delta
 
-    ``problems`` provides ``evaluate(index, x) -> evaluation`` (an object with the
-    residual norms ``fnorm`` and ``take(rows)``),
-    ``normal_equations(index, x, evaluation) -> (J^T J, J^T f)`` (inactive parameters:
-    zero rows), ``scaled_r(index, x, evaluation, scale) -> (R, Q^T f)`` of
-    [J diag(scale)^-1 | f] (an inactive parameter's column a unit vector of its own) and
-    ``active`` (problems x parameters).
-    """
-    x0 = np.array(x0, dtype=float)
-    everyone = np.arange(x0.shape[0])
-    with np.errstate(over="ignore", invalid="ignore"):
-        evaluation = problems.evaluate(everyone, x0)
-    state = _State(x0, evaluation.fnorm)
-    # The problems whose point has just been accepted (all at the start) need a Jacobian
-    # there; the evaluation at the point is handed on, never stored for every problem.
-    accepted = everyone
+
+@inner
+def _refine(x, p, data, tables, ftol, xtol, gtol, maxfev, buffers, extras):
+    """MINPACK's lmder from slots ``x`` (updated in place) for problem ``p``; the residual
+    at the end point is left in ``buffers[k]``, ``extras[k]``.  Returns (info, nfev, k)."""
+    current = 0
+    fnorm = terms.residual(x, p, data, buffers[0], extras[0])
+    nfev = 1
+    if not np.isfinite(fnorm):
+        return NOT_FINITE, nfev, current
+    diag = np.ones(SLOTS)
+    par = delta = xnorm = gnorm = 0.0
+    first = need_jacobian = nfev == 1  # (True; a computed bool, so no literal-typed copy)
+    lam, vectors, c = np.ones(SLOTS), np.eye(SLOTS), np.zeros(SLOTS)
+    trial, step, scaled_step = np.empty(SLOTS), np.empty(SLOTS), np.empty(SLOTS)
     while True:
-        running = state.info[accepted] == RUNNING
-        if not running.all():
-            accepted, evaluation = accepted[running], evaluation.take(np.flatnonzero(running))
-        _jacobian_step(problems, state, accepted, evaluation, gtol)
-        running = np.flatnonzero(state.info == RUNNING)
-        if running.size == 0:
-            break
-        accepted, evaluation = _trial_step(problems, state, running, ftol, xtol, maxfev)
-    with np.errstate(over="ignore", invalid="ignore"):
-        final = problems.evaluate(everyone, state.x)
-    return state.x, final, state.info, state.nfev
-
-
-def _jacobian_step(problems, state: _State, index: np.ndarray, evaluation, gtol: float
-                   ) -> None:
-    """The outer loop's head for problems ``index`` (``evaluation``: theirs at their
-    points): Jacobian, scaling, gradient test, and the scaled normal matrix's
-    eigen-decomposition."""
-    if index.size == 0:
-        return
-    x = state.x[index]
-    normal, gradient = problems.normal_equations(index, x, evaluation)
-    active = problems.active[index]
-    acnorm = np.sqrt(np.maximum(np.diagonal(normal, axis1=1, axis2=2), 0.0))  # (wa2)
-    finite = np.all(np.isfinite(normal), axis=(1, 2)) & np.all(np.isfinite(gradient), axis=1)
-    first = state.first[index]
-    diag = np.where(first[:, None], np.where(acnorm == 0.0, 1.0, acnorm), state.diag[index])
-    xnorm = np.sqrt(((diag * x) ** 2).sum(axis=1))
-    delta = np.where(first, np.where(xnorm == 0.0, _FACTOR, _FACTOR * xnorm),
-                     state.delta[index])
-    fnorm = state.fnorm[index]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.abs(gradient / fnorm[:, None]) / acnorm
-    gnorm = np.where(fnorm == 0.0, 0.0,
-                     np.max(np.where(acnorm != 0.0, ratio, 0.0), axis=1, initial=0.0))
-    diag = np.maximum(diag, acnorm)
-    scale = np.where(active, diag, 1.0)
-    with np.errstate(invalid="ignore", over="ignore"):
-        scaled = normal / (scale[:, :, None] * scale[:, None, :])
-    scaled = np.where(active[:, :, None] & active[:, None, :], scaled, 0.0)
-    eye = np.eye(scaled.shape[1], dtype=bool)
-    scaled[:, eye] = np.where(active, scaled[:, eye], 1.0)
-    scaled_gradient = np.where(active, gradient / scale, 0.0)
-    scaled = np.where(finite[:, None, None], scaled, np.eye(scaled.shape[1]))
-    lam, vectors = np.linalg.eigh(scaled)
-    c = _times(vectors.transpose(0, 2, 1), scaled_gradient)
-    regular = (lam[:, 0] * MAX_CONDITION > lam[:, -1]) & (lam[:, -1] > 0.0) & finite
-    refactor = np.flatnonzero(~regular & finite)
-    if refactor.size:
-        lam[refactor], vectors[refactor], c[refactor], regular[refactor] = _from_qr(
-            problems, index[refactor], x[refactor], evaluation.take(refactor),
-            scale[refactor])
-    state.diag[index], state.delta[index], state.gnorm[index] = diag, delta, gnorm
-    state.xnorm[index] = np.where(first, xnorm, state.xnorm[index])
-    state.lam[index], state.vectors[index], state.c[index] = lam, vectors, c
-    info = state.info[index]
-    info = np.where(gnorm <= gtol, 4, info)
-    info = np.where(regular | (info != RUNNING), info, RANK_DEFICIENT)
-    state.info[index] = info
-
-
-def _from_qr(problems, index, x, evaluation, scale):
-    """(lam, V, c, regular) of problems ``index`` from the QR factorisation of their scaled
-    Jacobians, R and Q^T f (``problems.scaled_r``): with R = U S W^T, the scaled normal
-    matrix is W S^2 W^T and c = W^T R^T Q^T f = S U^T Q^T f (MINPACK's accuracy where
-    J^T J is too ill-conditioned)."""
-    r, qtf = problems.scaled_r(index, x, evaluation, scale)
-    finite = np.all(np.isfinite(r), axis=(1, 2)) & np.all(np.isfinite(qtf), axis=1)
-    r = np.where(finite[:, None, None], r, np.eye(r.shape[1]))
-    u, sigma, vt = np.linalg.svd(r)
-    sigma, u, vt = sigma[:, ::-1], u[:, :, ::-1], vt[:, ::-1]  # ascending, as eigh
-    c = sigma * _times(u.transpose(0, 2, 1), qtf)
-    return sigma ** 2, vt.transpose(0, 2, 1), c, finite & (sigma[:, 0] > 0.0)
-
-
-def _trial_step(problems, state: _State, index: np.ndarray, ftol: float, xtol: float,
-                maxfev: int):
-    """The inner loop's body for problems ``index``: lmpar, a trial point, its residual,
-    the step-bound update, acceptance and the convergence tests; returns the problems whose
-    trial point was accepted and their evaluation there."""
-    lam, c = state.lam[index], state.c[index]
-    delta, par, diag = state.delta[index], state.par[index], state.diag[index]
-    fnorm, first = state.fnorm[index], state.first[index]
-    par = _lmpar(lam, c * c, delta, par)
-    inverse = 1.0 / (lam + par[:, None])
-    y = _times(state.vectors[index], c * inverse)
-    step = -y / diag  # (wa1)
-    trial = state.x[index] + step  # (wa2)
-    pnorm = np.sqrt(((diag * step) ** 2).sum(axis=1))
-    delta = np.where(first, np.minimum(delta, pnorm), delta)
-    with np.errstate(over="ignore", invalid="ignore"):
-        evaluation = problems.evaluate(index, trial)
-    fnorm1 = evaluation.fnorm
-    state.nfev[index] += 1
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        actred = np.where(0.1 * fnorm1 < fnorm, 1.0 - (fnorm1 / fnorm) ** 2, -1.0)
-        temp1 = np.sqrt((lam * (c * inverse) ** 2).sum(axis=1)) / fnorm
+        if need_jacobian:
+            gnorm, regular, xnorm0, delta0 = _jacobian(
+                x, p, data, tables, buffers[current], extras[current], first, diag, fnorm,
+                lam, vectors, c)
+            if first:
+                xnorm, delta = xnorm0, delta0
+            if gnorm <= gtol:
+                return 4, nfev, current
+            if not regular:
+                return RANK_DEFICIENT, nfev, current
+            need_jacobian = False
+        par = _lmpar(lam, c * c, delta, par)
+        for a in range(SLOTS):
+            scaled_step[a] = c[a] / (lam[a] + par)
+        y = _times(vectors, scaled_step)
+        predicted = 0.0
+        for a in range(SLOTS):
+            step[a] = -y[a] / diag[a]  # (wa1)
+            trial[a] = x[a] + step[a]  # (wa2)
+            predicted += lam[a] * scaled_step[a] ** 2
+        pnorm = _scaled_norm(diag, step)
+        if first:
+            delta = min(delta, pnorm)
+        other = 1 - current
+        fnorm1 = terms.residual(trial, p, data, buffers[other], extras[other])
+        nfev += 1
+        actred = 1.0 - (fnorm1 / fnorm) ** 2 if 0.1 * fnorm1 < fnorm else -1.0
+        temp1 = np.sqrt(predicted) / fnorm
         temp2 = (np.sqrt(par) * pnorm) / fnorm
         prered = temp1 ** 2 + temp2 ** 2 / 0.5
         dirder = -(temp1 ** 2 + temp2 ** 2)
-        ratio = np.where(prered != 0.0, actred / prered, 0.0)
-        shrink = ratio <= 0.25
-        temp = np.where(actred >= 0.0, 0.5, 0.5 * dirder / (dirder + 0.5 * actred))
-        temp = np.where((0.1 * fnorm1 >= fnorm) | (temp < 0.1), 0.1, temp)
-        grow = ~shrink & ((par == 0.0) | (ratio >= 0.75))
-        delta = np.where(shrink, temp * np.minimum(delta, pnorm / 0.1),
-                         np.where(grow, pnorm / 0.5, delta))
-        par = np.where(shrink, par / temp, np.where(grow, 0.5 * par, par))
-    success = ratio >= 1e-4
-    rows = np.flatnonzero(success)
-    accepted = index[rows]
-    state.x[accepted] = trial[rows]
-    state.fnorm[accepted] = fnorm1[rows]
-    xnorm = state.xnorm[index]
-    xnorm[rows] = np.sqrt(((diag[rows] * trial[rows]) ** 2).sum(axis=1))
-    state.xnorm[index] = xnorm
-    state.first[accepted] = False
-    state.delta[index], state.par[index] = delta, par
-    small = (np.abs(actred) <= ftol) & (prered <= ftol) & (0.5 * ratio <= 1.0)
-    info = np.where(small, 1, RUNNING)
-    bounded = delta <= xtol * xnorm
-    info = np.where(bounded, np.where(info == 1, 3, 2), info)
-    stringent = np.full(index.size, RUNNING)
-    stringent = np.where(state.nfev[index] >= maxfev, 5, stringent)
-    stringent = np.where((np.abs(actred) <= _EPSMCH) & (prered <= _EPSMCH)
-                         & (0.5 * ratio <= 1.0), 6, stringent)
-    stringent = np.where(delta <= _EPSMCH * xnorm, 7, stringent)
-    stringent = np.where(state.gnorm[index] <= _EPSMCH, 8, stringent)
-    state.info[index] = np.where(info != RUNNING, info, stringent)
-    return accepted, (evaluation if rows.size == index.size else evaluation.take(rows))
+        ratio = actred / prered if prered != 0.0 else 0.0
+        if ratio <= 0.25:
+            temp = 0.5 if actred >= 0.0 else 0.5 * dirder / (dirder + 0.5 * actred)
+            if 0.1 * fnorm1 >= fnorm or temp < 0.1:
+                temp = 0.1
+            delta = temp * min(delta, pnorm / 0.1)
+            par = par / temp
+        elif par == 0.0 or ratio >= 0.75:
+            delta = pnorm / 0.5
+            par = 0.5 * par
+        if ratio >= 1e-4:  # (successful iteration)
+            copy_vector(trial, x)
+            current, fnorm = other, fnorm1
+            xnorm = _scaled_norm(diag, trial)
+            first = False
+            need_jacobian = True
+        info = RUNNING
+        if abs(actred) <= ftol and prered <= ftol and 0.5 * ratio <= 1.0:
+            info = 1
+        if delta <= xtol * xnorm:
+            info = 3 if info == 1 else 2
+        if info != RUNNING:
+            return info, nfev, current
+        if nfev >= maxfev:
+            info = 5
+        if abs(actred) <= _EPSMCH and prered <= _EPSMCH and 0.5 * ratio <= 1.0:
+            info = 6
+        if delta <= _EPSMCH * xnorm:
+            info = 7
+        if gnorm <= _EPSMCH:
+            info = 8
+        if info != RUNNING:
+            return info, nfev, current
 
+
+@kernel
+def _refine_all(x, data, tables, ftol, xtol, gtol, maxfev, out_blocks, out_extra, out_info,
+                out_nfev):
+    width, extra_width = data[5].shape[1], data[6].shape[1]
+    buffers = np.empty((2, width, terms.BLOCK))
+    extras = np.empty((2, extra_width))
+    for p in range(x.shape[0]):
+        info, nfev, k = _refine(x[p], p, data, tables, ftol, xtol, gtol, maxfev, buffers,
+                                extras)
+        copy_matrix(buffers[k], out_blocks[p])
+        copy_vector(extras[k], out_extra[p])
+        out_info[p], out_nfev[p] = info, nfev
+
+
+def lmder(problems, x0: np.ndarray, *, ftol: float, xtol: float, gtol: float, maxfev: int):
+    """Minimise each problem's ||f(x)||^2 from its row of ``x0`` (its nine slots) as
+    MINPACK's ``lmder`` (``mode = 1``) does; returns (x, evaluation at x, info, nfev) per
+    problem (``problems``: :class:`iadsim.analysis.eq28_terms.Problems`)."""
+    x = np.array(x0, dtype=float)
+    n = x.shape[0]
+    blocks = np.empty((n, problems.signal_blocks.shape[1], terms.BLOCK))
+    extra = np.empty((n, problems.signal_extra.shape[1]))
+    info, nfev = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
+    _refine_all(x, problems.data, problems.tables, ftol, xtol, gtol, maxfev, blocks, extra,
+                info, nfev)
+    fnorm = np.sqrt(np.sum(blocks ** 2, axis=(1, 2)) + np.sum(extra ** 2, axis=1))
+    return x, problems.evaluation(blocks, extra, fnorm), info, nfev
+
+
+fresh_cache(__name__)
 
 __all__ = ["MAX_CONDITION", "NOT_FINITE", "RANK_DEFICIENT", "RUNNING", "lmder"]
