@@ -226,39 +226,26 @@ def _clipped_normal(x, p, data, residual_blocks, residual_extra, normal, gradien
             normal[a, b] = normal[b, a]
 
 
-@kernel
-def normal_equations(x, p, data, tables, residual_blocks, residual_extra, normal, gradient):
-    """J^T J (9, 9) and J^T f (9) of problem ``p`` at slots ``x`` with its residual there,
-    by the Gram matrices of F and V (``tables``: ``eq28_terms._nonzeros``); inactive slots
-    have zero rows."""
-    active = data[8][p]
-    if clipped(x, p, data):
-        _clipped_normal(x, p, data, residual_blocks, residual_extra, normal, gradient)
-        _zero_inactive(active, normal, gradient)
-        return
-    step, count, extras, on_grid, extra_t = data[0][p], data[1][p], data[2][p], data[3][p], data[4]
-    entry_row, entry_fine, entry_vector, entry_sign = tables
-    fine, coarse, units = _terms(x, p, data)
-    rows_f = _fine_rows(fine, step)
-    vectors = _coarse_vectors(coarse, units, count, step)
-    gram_f = np.zeros((SLOTS, SLOTS))
-    for i in range(BLOCK):
-        for a in range(SLOTS):
-            for b in range(a, SLOTS):
-                gram_f[a, b] += rows_f[a, i] * rows_f[b, i]
-    gram_v = np.zeros((13, 13))
-    for j in range(count):
-        for a in range(13):
-            for b in range(a, 13):
-                gram_v[a, b] += vectors[a, j] * vectors[b, j]
-    for a in range(SLOTS):
+@inner
+def _gram(rows, count):
+    """rows[:, :count] rows[:, :count]^T."""
+    n = rows.shape[0]
+    gram = np.zeros((n, n))
+    for k in range(count):
+        for a in range(n):
+            for b in range(a, n):
+                gram[a, b] += rows[a, k] * rows[b, k]
+    for a in range(n):
         for b in range(a):
-            gram_f[a, b] = gram_f[b, a]
-    for a in range(13):
-        for b in range(a):
-            gram_v[a, b] = gram_v[b, a]
+            gram[a, b] = gram[b, a]
+    return gram
+
+
+@inner
+def _projected(rows_f, residual_blocks, count):
+    """P (9, count): P_j = F f_j (nine chains in registers)."""
     projected = np.empty((SLOTS, count))
-    for j in range(count):  # P_j = F f_j (nine chains in registers)
+    for j in range(count):
         s0 = s1 = s2 = s3 = s4 = s5 = s6 = s7 = s8 = 0.0
         for i in range(BLOCK):
             value = residual_blocks[j, i]
@@ -274,6 +261,26 @@ def normal_equations(x, p, data, tables, residual_blocks, residual_extra, normal
         projected[0, j], projected[1, j], projected[2, j] = s0, s1, s2
         projected[3, j], projected[4, j], projected[5, j] = s3, s4, s5
         projected[6, j], projected[7, j], projected[8, j] = s6, s7, s8
+    return projected
+
+
+@kernel
+def normal_equations(x, p, data, tables, residual_blocks, residual_extra, normal, gradient):
+    """J^T J (9, 9) and J^T f (9) of problem ``p`` at slots ``x`` with its residual there,
+    by the Gram matrices of F and V (``tables``: ``eq28_terms._nonzeros``); inactive slots
+    have zero rows."""
+    active = data[8][p]
+    if clipped(x, p, data):
+        _clipped_normal(x, p, data, residual_blocks, residual_extra, normal, gradient)
+        _zero_inactive(active, normal, gradient)
+        return
+    step, count, extras, on_grid, extra_t = data[0][p], data[1][p], data[2][p], data[3][p], data[4]
+    entry_row, entry_fine, entry_vector, entry_sign = tables
+    fine, coarse, units = _terms(x, p, data)
+    rows_f = _fine_rows(fine, step)
+    vectors = _coarse_vectors(coarse, units, count, step)
+    gram_f, gram_v = _gram(rows_f, BLOCK), _gram(vectors, count)
+    projected = _projected(rows_f, residual_blocks, count)
     normal[:] = 0.0
     gradient[:] = 0.0
     entries = entry_row.size

@@ -197,6 +197,40 @@ def _jacobian(x, p, data, tables, residual_blocks, residual_extra, first, diag, 
 
 
 @inner
+def _updated_bound(ratio, actred, dirder, fnorm1, fnorm, delta, pnorm, par):
+    """The step bound and Levenberg-Marquardt parameter after a trial step (delta, par)."""
+    if ratio <= 0.25:
+        temp = 0.5 if actred >= 0.0 else 0.5 * dirder / (dirder + 0.5 * actred)
+        if 0.1 * fnorm1 >= fnorm or temp < 0.1:
+            temp = 0.1
+        return temp * min(delta, pnorm / 0.1), par / temp
+    if par == 0.0 or ratio >= 0.75:
+        return pnorm / 0.5, 0.5 * par
+    return delta, par
+
+
+@inner
+def _convergence(actred, prered, ratio, delta, xnorm, gnorm, nfev, ftol, xtol, maxfev):
+    """MINPACK's tests after a trial step: ``info`` (RUNNING: go on)."""
+    info = RUNNING
+    if abs(actred) <= ftol and prered <= ftol and 0.5 * ratio <= 1.0:
+        info = 1
+    if delta <= xtol * xnorm:
+        info = 3 if info == 1 else 2
+    if info != RUNNING:
+        return info
+    if nfev >= maxfev:
+        info = 5
+    if abs(actred) <= _EPSMCH and prered <= _EPSMCH and 0.5 * ratio <= 1.0:
+        info = 6
+    if delta <= _EPSMCH * xnorm:
+        info = 7
+    if gnorm <= _EPSMCH:
+        info = 8
+    return info
+
+
+@inner
 def _refine(x, p, data, tables, ftol, xtol, gtol, maxfev, buffers, extras):
     """MINPACK's lmder from slots ``x`` (updated in place) for problem ``p``; the residual
     at the end point is left in ``buffers[k]``, ``extras[k]``.  Returns (info, nfev, k)."""
@@ -243,36 +277,15 @@ def _refine(x, p, data, tables, ftol, xtol, gtol, maxfev, buffers, extras):
         prered = temp1 ** 2 + temp2 ** 2 / 0.5
         dirder = -(temp1 ** 2 + temp2 ** 2)
         ratio = actred / prered if prered != 0.0 else 0.0
-        if ratio <= 0.25:
-            temp = 0.5 if actred >= 0.0 else 0.5 * dirder / (dirder + 0.5 * actred)
-            if 0.1 * fnorm1 >= fnorm or temp < 0.1:
-                temp = 0.1
-            delta = temp * min(delta, pnorm / 0.1)
-            par = par / temp
-        elif par == 0.0 or ratio >= 0.75:
-            delta = pnorm / 0.5
-            par = 0.5 * par
+        delta, par = _updated_bound(ratio, actred, dirder, fnorm1, fnorm, delta, pnorm, par)
         if ratio >= 1e-4:  # (successful iteration)
             copy_vector(trial, x)
             current, fnorm = other, fnorm1
             xnorm = _scaled_norm(diag, trial)
             first = False
             need_jacobian = True
-        info = RUNNING
-        if abs(actred) <= ftol and prered <= ftol and 0.5 * ratio <= 1.0:
-            info = 1
-        if delta <= xtol * xnorm:
-            info = 3 if info == 1 else 2
-        if info != RUNNING:
-            return info, nfev, current
-        if nfev >= maxfev:
-            info = 5
-        if abs(actred) <= _EPSMCH and prered <= _EPSMCH and 0.5 * ratio <= 1.0:
-            info = 6
-        if delta <= _EPSMCH * xnorm:
-            info = 7
-        if gnorm <= _EPSMCH:
-            info = 8
+        info = _convergence(actred, prered, ratio, delta, xnorm, gnorm, nfev, ftol, xtol,
+                            maxfev)
         if info != RUNNING:
             return info, nfev, current
 
