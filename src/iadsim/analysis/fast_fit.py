@@ -1,19 +1,19 @@
 """The eq-28 fit of many records at once: :func:`iadsim.analysis.fit.fit_decay`'s decisions,
-its MINPACK iteration run on the normal equations for all refinements together.
+its MINPACK iteration compiled and run on the normal equations.
 
 :func:`fit_decay` (the reference, used for single runs) refines each pencil guess with
 MINPACK's ``lmder`` through ``scipy.optimize.leastsq``; most of that time goes to the QR
 factorisation of the m x n Jacobian at every Jacobian evaluation (~470 us for 3,000 x 8)
 and to the evaluations themselves.  :func:`fit_many` keeps everything else -- the checks,
 the pencil, the guesses, the choice among the refined guesses, the acceptance -- and runs
-the same MINPACK iteration (:mod:`iadsim.analysis.lmder`) for every guess of every record
-together, with the residuals and normal equations evaluated by blocks of the time grid
-(:mod:`iadsim.analysis.eq28_terms`).  In exact arithmetic the iterates are MINPACK's; in
-floating point they differ in the last bits (the normal equations, the block products);
-where a problem is too ill-conditioned for its normal equations the eigenvalues come from
-a QR factorisation of its Jacobian, and where even that is singular (or the normal
-equations overflow) the refinement ends at its last accepted point.  docs/analysis.md
-lists what this changes on the paper's maps.
+the same MINPACK iteration (:mod:`iadsim.analysis.lmder`, numba-compiled) for every guess
+of a batch of records, with the residuals and normal equations evaluated by blocks of the
+time grid (:mod:`iadsim.analysis.eq28_terms`, :mod:`iadsim.analysis.eq28_kernels`).  In
+exact arithmetic the iterates are MINPACK's; in floating point they differ in the last
+bits (the normal equations, the block products); where a problem is too ill-conditioned
+for its normal equations the eigenvalues come from a QR factorisation of its Jacobian, and
+where even that is singular (or the normal equations overflow) the refinement ends at its
+last accepted point.  docs/analysis.md lists what this changes on the paper's maps.
 
 Records without a uniform grid of two blocks or more are fitted by :func:`fit_decay`.
 
@@ -21,7 +21,7 @@ Bits do not depend on the process: OpenBLAS splits matrix products differently w
 thread count (the pencil's Gram matrix changed in its last bits between a 2-thread main
 process and a 1-thread worker, which made a resumed sweep differ at ~1e-11), so
 :func:`fit_many` runs with BLAS held to one thread; and a record's result does not depend
-on the other records it is fitted with (the problems only share array operations).
+on the other records it is fitted with (each refinement is its own loop nest).
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from iadsim.analysis import lmder
 from iadsim.analysis.eq28_terms import Problems, blockable
 from iadsim.analysis.fit import FitResult, Prepared
 
-#: Records fitted together (their guesses, ~4 each, advance as one batch).
+#: Records prepared and refined per call of the compiled refinement (~4 guesses each).
 RECORDS_PER_BATCH = 64
 
 
