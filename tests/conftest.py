@@ -12,13 +12,6 @@ os.environ.setdefault("JAX_ENABLE_X64", "1")
 # As iadsim.backends.jax_backend sets it, but before any test module imports equinox (via
 # diffrax or optimistix) ahead of the backend: batch programs can then be exported.
 os.environ.setdefault("EQX_ON_ERROR", "nan")
-# The XLA settings of a sweep's worker processes (one intra-op thread), here too: the
-# suite's processes and the workers and ``iadsim`` subprocesses they start then share one
-# persistent XLA cache (its entries are keyed by the flags: with the default flags here, a
-# worker recompiled the program a test process had just compiled, 6-11 s a time), and two
-# xdist processes on two cores do not each start a thread per core.
-os.environ.setdefault("XLA_FLAGS", "--xla_cpu_multi_thread_eigen=false "
-                      "intra_op_parallelism_threads=1")
 
 #: The suite's own program cache: made by the first pytest process (the xdist controller),
 #: inherited by its workers and by every ``iadsim`` subprocess a test starts, removed at
