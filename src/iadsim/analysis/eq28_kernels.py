@@ -25,15 +25,14 @@ from __future__ import annotations
 import numpy as np
 
 from iadsim.analysis.compiled import fresh_cache, inner, kernel
+from iadsim.analysis.fit import MAX_GROWTH, MIN_EXPONENT
 from iadsim.analysis.small_linalg import copy_matrix, householder
 
-#: Samples per block (``eq28_terms.BLOCK``) and parameter slots (``eq28_terms.SLOTS``).
+#: Samples per block (the fine grid).
 BLOCK = 64
-SLOTS = 9
 
-#: The reference model's limits on a mode's exponent B t (``fit.MAX_GROWTH``).
-MAX_GROWTH = 60.0
-MIN_EXPONENT = -600.0
+#: Parameter slots: (B, w, c, s) of two modes, then the offset.
+SLOTS = 9
 
 @kernel
 def clipped(x, p, data):
@@ -377,4 +376,4 @@ def scaled_r(x, p, data, tables, residual_blocks, residual_extra, scale, out_r, 
 
 fresh_cache(__name__)
 
-__all__ = ["clipped", "normal_equations", "residual", "scaled_r"]
+__all__ = ["BLOCK", "SLOTS", "clipped", "normal_equations", "residual", "scaled_r"]

@@ -32,13 +32,11 @@ from __future__ import annotations
 import numpy as np
 
 from iadsim.analysis import eq28_kernels, fit
+from iadsim.analysis.eq28_kernels import BLOCK, SLOTS
 
-#: Samples per block (the fine grid).
-BLOCK = 64
-
-#: Parameter slots: (B, w, c, s) of two modes, then the offset.
-SLOTS = 9
+#: The offset's slot (after (B, w, c, s) of two modes).
 OFFSET_SLOT = 8
+
 
 def _nonzeros():
     """The non-zero coarse coefficients of the Jacobian rows: (row, fine row, coarse vector,
@@ -111,22 +109,22 @@ class Problems:
         width, extra_width = int(self.blocks.max()), BLOCK
         if int(extra.max()) > extra_width:
             raise ValueError("a record with more than one point off its uniform grid")
-        self.step = np.array([float(time[1]) for time, _ in records])
-        self.duration = np.array([float(time[-1]) for time, _ in records])
-        self.extra_t = np.zeros((count, extra_width))
+        step = np.array([float(time[1]) for time, _ in records])
+        duration = np.array([float(time[-1]) for time, _ in records])
+        extra_t = np.zeros((count, extra_width))
         self.signal_blocks = np.zeros((count, width, BLOCK))
         self.signal_extra = np.zeros((count, extra_width))
         for p, (time, signal) in enumerate(records):
             s = int(split[p])
             self.signal_blocks[p, :self.blocks[p]] = signal[:s].reshape(-1, BLOCK)
-            self.extra_t[p, :extra[p]] = time[s:]
+            extra_t[p, :extra[p]] = time[s:]
             self.signal_extra[p, :extra[p]] = signal[s:]
         self.extra = extra
-        self.on_grid = uniform - split  # (extra samples on the grid: the partial block)
+        on_grid = uniform - split  # (extra samples on the grid: the partial block)
         #: The arrays the compiled loops read (:mod:`iadsim.analysis.eq28_kernels`).
-        self.data = (self.step, self.blocks.astype(np.int64), extra.astype(np.int64),
-                     self.on_grid.astype(np.int64), self.extra_t, self.signal_blocks,
-                     self.signal_extra, self.duration, self.active)
+        self.data = (step, self.blocks.astype(np.int64), extra.astype(np.int64),
+                     on_grid.astype(np.int64), extra_t, self.signal_blocks, self.signal_extra,
+                     duration, self.active)
         self.tables = (_ROW, _FINE, _VECTOR, _SIGN)
 
     # ------------------------------------------------------------------ layout
@@ -145,11 +143,8 @@ class Problems:
         """Problem ``p``'s residual at its samples, from the block layout."""
         return np.concatenate([blocks[:self.blocks[p]].ravel(), extra[:self.extra[p]]])
 
-    def evaluation(self, blocks: np.ndarray, extra: np.ndarray, fnorm: np.ndarray
-                   ) -> Evaluation:
-        return Evaluation(blocks, extra, fnorm)
-
-    # ------------------------------------------------------------------ one call per problem
+    # ------------------------------------------------------------------ the kernels one by one
+    # (what lmder's compiled loop calls, exposed for checking against the explicit model)
 
     def evaluate(self, index: np.ndarray, x: np.ndarray) -> Evaluation:
         """Residuals and residual norms of problems ``index`` at slots ``x`` (padding 0)."""

@@ -35,6 +35,9 @@ MAX_PENCIL_POLES = 12
 #: spurious, and the model's exponentials are capped there in the refinement).
 MAX_GROWTH = 60.0
 
+#: Lowest exponent B t the model's exponentials are clipped at (e^-600 ~ 1e-261).
+MIN_EXPONENT = -10.0 * MAX_GROWTH
+
 #: A singular value of the Hankel matrix counts as signal when above this fraction of the
 #: largest one (and above the noise plateau, see ``_model_order``); the Gram-matrix route of
 #: :func:`pencil_poles` resolves singular values down to about sqrt(eps) = 1.5e-8.
@@ -317,10 +320,10 @@ class _Samples:
 
     def exponential(self, b: float, omega: float) -> np.ndarray:
         """e^{(B + i w) t} at the samples (real for w = 0), its exponent clipped to
-        [-10 MAX_GROWTH, MAX_GROWTH] as in the reference model."""
+        [MIN_EXPONENT, MAX_GROWTH] as in the reference model."""
         exponent = b * float(self.time[-1])
-        if self.uniform < 2 or not -10.0 * MAX_GROWTH <= exponent <= MAX_GROWTH:
-            envelope = np.exp(np.clip(b * self.time, -MAX_GROWTH * 10.0, MAX_GROWTH))
+        if self.uniform < 2 or not MIN_EXPONENT <= exponent <= MAX_GROWTH:
+            envelope = np.exp(np.clip(b * self.time, MIN_EXPONENT, MAX_GROWTH))
             return envelope if omega == 0.0 else envelope * np.exp(1j * omega * self.time)
         pole = b if omega == 0.0 else complex(b, omega)  # (no clipping within the record)
         coarse, fine = np.exp(pole * self.coarse), np.exp(pole * self.fine)

@@ -31,6 +31,7 @@ import numpy as np
 from iadsim.analysis import eq28_kernels as terms
 from iadsim.analysis.compiled import fresh_cache, inner, kernel
 from iadsim.analysis.eq28_kernels import SLOTS
+from iadsim.analysis.eq28_terms import Evaluation
 from iadsim.analysis.small_linalg import copy_matrix, copy_vector, singular_pairs, symmetric_eigen
 
 #: Termination codes besides MINPACK's ``info`` (1-8).
@@ -56,15 +57,6 @@ def _times(matrix, vector):
             out[a] += matrix[a, b] * vector[b]
     return out
 
-
-@inner
-def _times_transposed(matrix, vector):
-    """matrix^T @ vector (9 x 9 by 9) as a loop."""
-    out = np.zeros(SLOTS)
-    for a in range(SLOTS):
-        for b in range(SLOTS):
-            out[a] += matrix[b, a] * vector[b]
-    return out
 
 
 @inner
@@ -188,7 +180,7 @@ def _jacobian(x, p, data, tables, residual_blocks, residual_extra, first, diag, 
     values, eigenvectors = symmetric_eigen(scaled)
     copy_vector(values, lam)
     copy_matrix(eigenvectors, vectors)
-    copy_vector(_times_transposed(vectors, scaled_gradient), c)
+    copy_vector(_times(vectors.T.copy(), scaled_gradient), c)
     regular = lam[0] * MAX_CONDITION > lam[SLOTS - 1] and lam[SLOTS - 1] > 0.0 and finite
     if finite and not regular:
         regular = _from_qr(x, p, data, tables, residual_blocks, residual_extra, scale, lam,
@@ -233,12 +225,13 @@ def _convergence(actred, prered, ratio, delta, xnorm, gnorm, nfev, ftol, xtol, m
 @inner
 def _refine(x, p, data, tables, ftol, xtol, gtol, maxfev, buffers, extras):
     """MINPACK's lmder from slots ``x`` (updated in place) for problem ``p``; the residual
-    at the end point is left in ``buffers[k]``, ``extras[k]``.  Returns (info, nfev, k)."""
+    at the end point is left in ``buffers[k]``, ``extras[k]``.  Returns (info, nfev, k,
+    the residual norm there)."""
     current = 0
     fnorm = terms.residual(x, p, data, buffers[0], extras[0])
     nfev = 1
     if not np.isfinite(fnorm):
-        return NOT_FINITE, nfev, current
+        return NOT_FINITE, nfev, current, fnorm
     diag = np.ones(SLOTS)
     par = delta = xnorm = gnorm = 0.0
     first = need_jacobian = nfev == 1  # (True; a computed bool, so no literal-typed copy)
@@ -252,9 +245,9 @@ def _refine(x, p, data, tables, ftol, xtol, gtol, maxfev, buffers, extras):
             if first:
                 xnorm, delta = xnorm0, delta0
             if gnorm <= gtol:
-                return 4, nfev, current
+                return 4, nfev, current, fnorm
             if not regular:
-                return RANK_DEFICIENT, nfev, current
+                return RANK_DEFICIENT, nfev, current, fnorm
             need_jacobian = False
         par = _lmpar(lam, c * c, delta, par)
         for a in range(SLOTS):
@@ -287,18 +280,18 @@ def _refine(x, p, data, tables, ftol, xtol, gtol, maxfev, buffers, extras):
         info = _convergence(actred, prered, ratio, delta, xnorm, gnorm, nfev, ftol, xtol,
                             maxfev)
         if info != RUNNING:
-            return info, nfev, current
+            return info, nfev, current, fnorm
 
 
 @kernel
-def _refine_all(x, data, tables, ftol, xtol, gtol, maxfev, out_blocks, out_extra, out_info,
-                out_nfev):
+def _refine_all(x, data, tables, ftol, xtol, gtol, maxfev, out_blocks, out_extra, out_fnorm,
+                out_info, out_nfev):
     width, extra_width = data[5].shape[1], data[6].shape[1]
     buffers = np.empty((2, width, terms.BLOCK))
     extras = np.empty((2, extra_width))
     for p in range(x.shape[0]):
-        info, nfev, k = _refine(x[p], p, data, tables, ftol, xtol, gtol, maxfev, buffers,
-                                extras)
+        info, nfev, k, out_fnorm[p] = _refine(x[p], p, data, tables, ftol, xtol, gtol,
+                                              maxfev, buffers, extras)
         copy_matrix(buffers[k], out_blocks[p])
         copy_vector(extras[k], out_extra[p])
         out_info[p], out_nfev[p] = info, nfev
@@ -312,11 +305,11 @@ def lmder(problems, x0: np.ndarray, *, ftol: float, xtol: float, gtol: float, ma
     n = x.shape[0]
     blocks = np.empty((n, problems.signal_blocks.shape[1], terms.BLOCK))
     extra = np.empty((n, problems.signal_extra.shape[1]))
+    fnorm = np.empty(n)
     info, nfev = np.empty(n, dtype=np.int64), np.empty(n, dtype=np.int64)
     _refine_all(x, problems.data, problems.tables, ftol, xtol, gtol, maxfev, blocks, extra,
-                info, nfev)
-    fnorm = np.sqrt(np.sum(blocks ** 2, axis=(1, 2)) + np.sum(extra ** 2, axis=1))
-    return x, problems.evaluation(blocks, extra, fnorm), info, nfev
+                fnorm, info, nfev)
+    return x, Evaluation(blocks, extra, fnorm), info, nfev
 
 
 fresh_cache(__name__)
