@@ -81,10 +81,41 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, reference):
     xr.testing.assert_identical(dataset, uninterrupted)
     for name in dataset.data_vars:  # bit for bit, NaNs included
         np.testing.assert_array_equal(dataset[name].values, uninterrupted[name].values)
-    # Rerunning a finished sweep computes nothing.
+    # Rerunning a finished sweep computes nothing, and reads back the output it assembled.
     again, summary = run_sweep(spec, path, workers=1)
     assert summary.computed_cases == 0 and kept_cases(spec, path) == 9
     xr.testing.assert_identical(again, uninterrupted)
+
+
+def test_a_finished_sweep_reads_its_output_back_until_a_chunk_or_the_output_changes(
+        tmp_path, reference, monkeypatch):
+    _, uninterrupted, _ = reference
+    spec = small_spec()
+    path = tmp_path / "finished.nc"
+    run_sweep(spec, path, workers=1)
+    store = ChunkStore(tmp_path / "finished.nc.chunks", spec.content_hash())
+    reads = []
+    real_read = ChunkStore.read
+    monkeypatch.setattr(ChunkStore, "read", lambda self, i: reads.append(i) or real_read(self, i))
+    again, summary = run_sweep(spec, path, workers=1)
+    assert summary.computed_cases == 0 and reads == []  # not reassembled from the chunks
+    xr.testing.assert_identical(again, uninterrupted)
+    for name in again.data_vars:  # bit for bit, NaNs included, dtypes kept
+        assert again[name].dtype == uninterrupted[name].dtype, name
+        np.testing.assert_array_equal(again[name].values, uninterrupted[name].values)
+    # A chunk rewritten since (same name, new time) or an output edited since: reassembled.
+    chunk = store.path(3)
+    chunk.write_bytes(chunk.read_bytes())
+    run_sweep(spec, path, workers=1)
+    assert sorted(reads) == list(range(5))
+    reads.clear()
+    sweep_dataset.write_netcdf(uninterrupted.isel({KAPPA: [0]}), path)
+    again, _ = run_sweep(spec, path, workers=1)
+    assert sorted(reads) == list(range(5))
+    xr.testing.assert_identical(again, uninterrupted)
+    reads.clear()
+    run_sweep(spec, path, workers=1)
+    assert reads == []
 
 
 def test_local_processes_give_the_serial_result(tmp_path, reference):

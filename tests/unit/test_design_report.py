@@ -7,6 +7,7 @@ import numpy as np
 from iadsim import presets
 from iadsim.design import Margin, trim_reference
 from iadsim.design.spectrum import spectrum
+from iadsim.reproduce import design_section
 from iadsim.reproduce.design_section import curve_crossings, fig6_section, row_sign_changes
 
 
@@ -43,3 +44,25 @@ def test_section_on_an_eigenvalue_map(tmp_path):
     text = section.paragraphs[0]
     distance = float(text.split("the largest distance is ")[1].split(" ")[0])
     assert distance < 1.0 and "284 points on 2 branch(es)" in text
+
+
+def test_section_is_read_back_until_the_map_changes(tmp_path, monkeypatch):
+    """A rerun on the same map reads the paragraph and figure back (no continuation); a
+    changed cell traces the line again."""
+    kappa, eta = np.geomspace(1e-3, 1e3, 8), np.geomspace(0.05, 5.0, 3)
+    values = np.outer(np.ones(eta.size), np.log10(kappa) - 1.17)  # B = 0 near kappa_hat 15
+    maps = SimpleNamespace(kappa_hat=kappa, eta_hat=eta, cv_fit_b=values,
+                           cv_accepted=np.ones(values.shape, dtype=bool))
+    first = fig6_section(tmp_path, maps)
+    drawn = (tmp_path / "design_fig06.png").read_bytes()
+    traced = []
+    real = design_section.trace_boundaries
+    monkeypatch.setattr(design_section, "trace_boundaries",
+                        lambda *a, **k: traced.append(1) or real(*a, **k))
+    again = fig6_section(tmp_path, SimpleNamespace(**{**vars(maps), "cv_fit_b": values.copy()}))
+    assert traced == [] and again == first
+    assert (tmp_path / "design_fig06.png").read_bytes() == drawn
+    changed = values.copy()
+    changed[1, 0] = 0.5  # one more sign change
+    third = fig6_section(tmp_path, SimpleNamespace(**{**vars(maps), "cv_fit_b": changed}))
+    assert traced == [1] and third.paragraphs != first.paragraphs

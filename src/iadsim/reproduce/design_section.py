@@ -2,15 +2,18 @@
 on the fitted map, with its largest distance from the map's own sign change in cells."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from PIL import Image
 
 from iadsim import presets
 from iadsim.design.continuation import Box, trace_boundaries
 from iadsim.design.figures import plot_boundaries, plot_map
 from iadsim.design.references import trim_reference
+from iadsim.reproduce import figures
 from iadsim.reproduce.report import Section
 
 
@@ -61,26 +64,47 @@ def distance_in_cells(points, kappa_hat, eta_hat, values, usable) -> tuple[float
     return worst, count
 
 
+#: The PNG text entry holding the section's paragraph (beside the inputs digest).
+TEXT_KEY = "iadsim-section-text"
+
+
 def fig6_section(root, maps):
     """Section and figure (``design_fig06.png`` under ``root``) from the reproduction's
-    :class:`iadsim.reproduce.claims.Maps`."""
+    :class:`iadsim.reproduce.claims.Maps`.
+
+    The continuation and the figure are made again only when the map, the package source
+    or matplotlib changed: the PNG carries the digest of its inputs and the section's
+    paragraph (:mod:`iadsim.reproduce.figures`), so a rerun on finished sweeps reads both
+    back (about 3 s saved)."""
+    path = Path(root) / "design_fig06.png"
+    k, e = np.asarray(maps.kappa_hat), np.asarray(maps.eta_hat)
+    fitted = np.where(maps.cv_accepted, maps.cv_fit_b, np.nan)
+    key = figures.inputs_digest("fig6_section", [k, e, fitted, maps.cv_accepted])
+    text = _stored_text(path, key)
+    if text is None:
+        text = _draw_fig6_boundary(path, k, e, fitted, maps.cv_accepted, key)
+    return Section("Design: the Fig 6 B = 0 line by continuation", [text], [],
+                   [(path.name, "Fitted B of Fig 6 (masked where the fit is not "
+                     "accepted) with the continued B = 0 line (black).")])
+
+
+def _stored_text(path: Path, key: str | None) -> str | None:
+    """The paragraph stored in ``path`` when it was drawn from inputs with digest ``key``."""
+    if key is None or figures.drawn_from(path) != key:
+        return None
+    with Image.open(path) as image:
+        return image.text.get(TEXT_KEY)
+
+
+def _draw_fig6_boundary(path: Path, k, e, fitted, accepted, key: str | None) -> str:
+    """Trace the B = 0 line, draw it on the fitted map into ``path``; the paragraph."""
     scenario = presets.paper_scenario("constant-velocity", 1.0, 1.0, "neutral")
     trim = trim_reference(scenario.vehicle, scenario.environment, scenario.case)
-    k, e = np.asarray(maps.kappa_hat), np.asarray(maps.eta_hat)
     boundary = trace_boundaries(trim, box=Box((float(k[0]), float(k[-1])),
                                               (float(e[0]), float(e[-1]))),
                                 kinds=("dynamic",))
     points = boundary.points
-    fitted = np.where(maps.cv_accepted, maps.cv_fit_b, np.nan)
-    worst, count = distance_in_cells(points, k, e, fitted, maps.cv_accepted)
-    figure = Figure(figsize=(7.0, 4.8))
-    FigureCanvasAgg(figure)
-    ax = figure.add_subplot(1, 1, 1)
-    plot_map(ax, k, e, fitted, "fitted B [1/s]")
-    plot_boundaries(ax, [boundary])
-    ax.set_title("Fig 6: fitted B with the B = 0 line by continuation", fontsize=9)
-    figure.tight_layout()
-    figure.savefig(root / "design_fig06.png", dpi=120)
+    worst, count = distance_in_cells(points, k, e, fitted, accepted)
     text = (f"The B = 0 line of Fig 6 traced by pseudo-arclength continuation of the "
             f"linearised least-damped mode (iadsim design boundary): {len(points)} points on "
             f"{len(boundary.branches)} branch(es), largest |B| on them "
@@ -88,6 +112,13 @@ def fig6_section(root, maps):
             f"with the {count} sign changes of the fitted map between accepted cells, row by "
             f"row, the largest distance is {worst:.2f} kappa_hat cells." if count else
             "No sign change between accepted cells of the fitted map to compare with.")
-    return Section("Design: the Fig 6 B = 0 line by continuation", [text], [],
-                   [("design_fig06.png", "Fitted B of Fig 6 (masked where the fit is not "
-                     "accepted) with the continued B = 0 line (black).")])
+    figure = Figure(figsize=(7.0, 4.8))
+    FigureCanvasAgg(figure)
+    ax = figure.add_subplot(1, 1, 1)
+    plot_map(ax, k, e, fitted, "fitted B [1/s]")
+    plot_boundaries(ax, [boundary])
+    ax.set_title("Fig 6: fitted B with the B = 0 line by continuation", fontsize=9)
+    figure.tight_layout()
+    metadata = {figures.INPUTS_KEY: key, TEXT_KEY: text} if key else None
+    figure.savefig(path, dpi=120, metadata=metadata)
+    return text

@@ -15,9 +15,13 @@ importing at the top): the serial and process runners, and every process-pool wo
 imports this module with the chunk function, never need its 0.9 s import or the
 configuration and logging it sets up on import.
 
-Worker processes get single-threaded XLA and BLAS (one core each): parallelism comes from
-the processes, and two processes each spreading over both cores only contend (a threaded
-BLAS made the fits five times slower on a loaded machine).
+Worker processes get single-threaded BLAS (one core each): parallelism comes from the
+processes, and two processes each spreading over both cores only contend (a threaded BLAS
+made the fits five times slower on a loaded machine).  XLA's flags stay the parent's: they
+are part of the key of JAX's persistent compilation cache, so a worker with flags of its
+own compiled again every program its parent (or a serial run) had compiled, 5-12 s each,
+while single-threaded Eigen made no difference to these sequential loop programs (a warm
+128-case free-flight sweep on 2 workers: 27.1-28.4 s with it, 26.5-27.8 s without).
 """
 
 from __future__ import annotations
@@ -30,17 +34,15 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from iadsim.errors import InputError
 
-#: XLA settings for a worker process: one intra-op thread.
-WORKER_XLA_FLAGS = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-
 
 def worker_environment() -> dict[str, str]:
-    """Environment variables a worker process needs before it imports JAX."""
-    flags = os.environ.get("XLA_FLAGS", "")
-    if "intra_op_parallelism_threads" not in flags:
-        flags = f"{flags} {WORKER_XLA_FLAGS}".strip()
-    return {"XLA_FLAGS": flags, "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu"),
-            "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    """Environment variables a worker process needs before it imports numpy or JAX: one
+    BLAS thread, the CPU platform unless chosen otherwise, and the parent's XLA flags."""
+    environment = {"JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu"),
+                   "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    if "XLA_FLAGS" in os.environ:
+        environment["XLA_FLAGS"] = os.environ["XLA_FLAGS"]
+    return environment
 
 
 class _EnvironmentProcess(multiprocessing.context.SpawnProcess):

@@ -431,9 +431,15 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
     if not complete:
         return None, SweepSummary(failures=-1, wall_time_s=time.perf_counter() - started,
                                   **summary)
-    dataset, failures = _assemble(spec, chunks, store, results)
-    if output is not None:
-        sweep_dataset.write_netcdf(dataset, output)
+    if not computed and output is not None and store and store.assembled_output(output):
+        dataset = sweep_dataset.read(output)  # a finished sweep, already assembled
+        failures = int(np.sum(dataset["status"].values != "success"))
+    else:
+        dataset, failures = _assemble(spec, chunks, store, results)
+        if output is not None:
+            sweep_dataset.write_netcdf(dataset, output)
+            if store:
+                store.record_assembled(output)
     return dataset, SweepSummary(failures=failures, wall_time_s=time.perf_counter() - started,
                                  **summary)
 

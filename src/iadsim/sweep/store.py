@@ -4,7 +4,11 @@ A store is a directory (by default next to the output file: ``OUT.nc.chunks/``) 
 
 - ``manifest-<hash>.json``: the spec and the chunk plan (which cases, which solver), written
   before any chunk is computed, so a resumed run reuses exactly the same batches;
-- ``chunk-<hash>-<index>.npz``: one per computed chunk, the per-case result arrays.
+- ``chunk-<hash>-<index>.npz``: one per computed chunk, the per-case result arrays;
+- ``assembled-<hash>.json``: which chunk files (name, size, modification time) the output
+  file was last assembled from, by which package source, and that file's own size and
+  time, so that a rerun of a finished sweep reads the output back instead of assembling
+  and writing it again (:meth:`ChunkStore.assembled_output`).
 
 ``<hash>`` is :meth:`iadsim.sweep.spec.SweepSpec.content_hash`: chunks of another spec (or
 another package version) are never mixed in.  Every file is written to a temporary name in
@@ -28,6 +32,7 @@ except ImportError:  # not POSIX: no lock
     fcntl = None
 
 from iadsim.errors import InputError
+from iadsim.provenance import source_digest
 
 
 class ChunkStore:
@@ -104,6 +109,34 @@ class ChunkStore:
         with np.load(self.path(index), allow_pickle=False) as data:
             return {name: data[name] for name in data.files}
 
+    # -- the assembled output
+
+    @property
+    def assembled_path(self) -> Path:
+        return self.directory / f"assembled-{self.spec_hash}.json"
+
+    def _stamp(self, output: Path) -> dict:
+        """What the output assembled now would be made of: every chunk file's name, size
+        and modification time, the package source, and the output file's size and time."""
+        chunks = sorted(self.directory.glob(f"chunk-{self.spec_hash}-*.npz"))
+        return {"chunks": [[p.name, *_size_and_time(p)] for p in chunks],
+                "source": source_digest(), "output": str(output.resolve()),
+                "output_file": _size_and_time(output) if output.exists() else None}
+
+    def record_assembled(self, output: Path | str) -> None:
+        """Note that ``output`` (just written) holds the assembly of the chunks on disk."""
+        text = json.dumps(self._stamp(Path(output))).encode()
+        self._write_atomic(self.assembled_path, lambda stream: stream.write(text))
+
+    def assembled_output(self, output: Path | str) -> bool:
+        """Whether ``output`` is still the assembly of exactly the chunks on disk, written
+        by this package source and not touched since (:meth:`record_assembled`)."""
+        try:
+            recorded = json.loads(self.assembled_path.read_text())
+        except (OSError, json.JSONDecodeError):
+            return False
+        return recorded == self._stamp(Path(output))
+
     @property
     def lock_path(self) -> Path:
         return self.directory / f"lock-{self.spec_hash}"
@@ -148,11 +181,17 @@ class ChunkStore:
         for index in self.completed():
             self.path(index).unlink(missing_ok=True)
         self.manifest_path.unlink(missing_ok=True)
+        self.assembled_path.unlink(missing_ok=True)
         self.lock_path.unlink(missing_ok=True)
         try:
             self.directory.rmdir()
         except OSError:
             pass
+
+
+def _size_and_time(path: Path) -> list[int]:
+    status = path.stat()
+    return [status.st_size, status.st_mtime_ns]
 
 
 def default_directory(output: Path | str) -> Path:
