@@ -71,7 +71,7 @@ def run_jax(case: str, points, chunk_size: int, threads: int):
 
     from iadsim.backends import BackendOptions
     from iadsim.backends import jax_backend as jb
-    from iadsim.sweep.run import build_batch
+    from iadsim.sweep.chunks import build_batch
     from iadsim.sweep.spec import Axis, SweepSpec
 
     spec = SweepSpec.of_preset(case, points=(Axis(KAPPA, tuple(p[0] for p in points)),

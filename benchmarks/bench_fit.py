@@ -122,7 +122,7 @@ def integration_rate(name: str, n: int) -> tuple[float, int]:
     which compiles, is run twice and timed the second time)."""
     from iadsim.backends import jax_backend as jb
     from iadsim.reproduce.maps import Grid, sweep_spec
-    from iadsim.sweep.run import build_batch, plan_chunks
+    from iadsim.sweep.chunks import build_batch, plan_chunks
 
     spec = sweep_spec(name, Grid(n, n))
     chunks, _ = plan_chunks(spec)

@@ -31,7 +31,7 @@ def cache_path(name: str, n: int) -> Path:
 def compute(name: str, n: int) -> Path:
     from iadsim.backends import jax_backend as jb
     from iadsim.reproduce.maps import Grid, sweep_spec
-    from iadsim.sweep.run import build_batch, plan_chunks
+    from iadsim.sweep.chunks import build_batch, plan_chunks
 
     spec = sweep_spec(name, Grid(n, n))
     chunks, _ = plan_chunks(spec)

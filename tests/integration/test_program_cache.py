@@ -46,7 +46,7 @@ def test_durations_share_one_program_and_integrate_alike():
     """The segment table is an input: a 1 s and a 2 s run of the same case use one program
     (one export, one compile) and take the same steps over their common segments."""
     from iadsim.backends import BackendOptions, segments
-    from iadsim.sweep.run import build_batch
+    from iadsim.sweep.chunks import build_batch
     from iadsim.sweep.spec import Axis, SweepSpec
 
     def solve(duration_s):
@@ -90,7 +90,7 @@ def test_tolerances_and_the_minimum_step_are_inputs_of_one_program():
     steps and lands closer to a much tighter run, and a minimum step no step can meet fails
     every case at once."""
     from iadsim.backends import TERMINATIONS, BackendOptions, segments
-    from iadsim.sweep.run import build_batch
+    from iadsim.sweep.chunks import build_batch
     from iadsim.sweep.spec import Axis, SweepSpec
 
     spec = SweepSpec.of_preset("constant-velocity", {"case.duration_s": 1.0,

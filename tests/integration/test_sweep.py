@@ -1,6 +1,8 @@
 """Sweeps end to end: dataset contents, resumption after an interruption, the CLI."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -116,6 +118,19 @@ def test_a_finished_sweep_reads_its_output_back_until_a_chunk_or_the_output_chan
     reads.clear()
     run_sweep(spec, path, workers=1)
     assert reads == []
+
+
+def test_a_finished_sweep_is_read_back_without_importing_jax(reference):
+    """The rerun of a finished sweep needs no backend: JAX (about 3 s to import) is not
+    loaded, and the summary says nothing was computed."""
+    path, _, _ = reference
+    script = ("import sys; from iadsim.sweep import dataset, run, spec; "
+              f"s = spec.from_json(dataset.read({str(path)!r}).attrs['spec_json']); "
+              f"_, summary = run.run_sweep(s, {str(path)!r}, workers=1); "
+              "print(summary.computed_cases, summary.resumed_cases, 'jax' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, check=True)
+    assert done.stdout.split() == ["0", "9", "False"], done.stderr
 
 
 def test_local_processes_give_the_serial_result(tmp_path, reference):

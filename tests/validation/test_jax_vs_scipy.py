@@ -16,7 +16,7 @@ from iadsim.analysis.fit import fit_decay
 from iadsim.analysis.modes import linear_modes
 from iadsim.backends import TERMINATIONS, BackendOptions
 from iadsim.backends import jax_backend as jb
-from iadsim.sweep.run import build_batch, linear_map
+from iadsim.sweep.chunks import build_batch, linear_map
 from iadsim.sweep.spec import Axis, SweepSpec
 
 KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
@@ -48,7 +48,7 @@ def both_paths(request):
     """(case, SciPy trajectories, JAX results) for one case's points.
 
     Each solver's rows are padded to the spec's chunk size, as a sweep chunk is
-    (:func:`iadsim.sweep.run.compute_chunk`): the same programs as the paper maps'."""
+    (:func:`iadsim.sweep.chunks.compute_chunk`): the same programs as the paper maps'."""
     case = request.param
     spec = _spec(case)
     options = BackendOptions()

@@ -2,11 +2,12 @@
 ``register(subparsers)``; a command only parses, calls the library and writes.
 
 Start-up: the command modules import at the top what parsing and the light commands need.
-The library parts that import JAX (:mod:`iadsim.sweep.run`, :mod:`iadsim.reproduce`) or
-draw with matplotlib (:mod:`iadsim.design.figures`, :mod:`iadsim.explorer`) are imported in
-the handlers that run them -- ``sweep``, ``rerun``, ``reproduce``, ``report``, ``design
---figure`` -- so that ``iadsim --help``, ``simulate`` or ``presets`` do not pay those imports
-(JAX about 3 s, matplotlib about 1 s on this machine).
+The library parts that run sweeps (:mod:`iadsim.sweep.run`, :mod:`iadsim.reproduce`:
+xarray, and JAX once something is computed) or draw with matplotlib
+(:mod:`iadsim.design.figures`, :mod:`iadsim.explorer`) are imported in the handlers that run
+them -- ``sweep``, ``rerun``, ``reproduce``, ``report``, ``design --figure`` -- so that
+``iadsim --help``, ``simulate`` or ``presets`` do not pay those imports (JAX about 3 s,
+matplotlib about 1 s on this machine).
 """
 
 import argparse

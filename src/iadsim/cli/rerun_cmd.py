@@ -89,7 +89,7 @@ def differences(expected, actual) -> list[str]:
 
 
 def run(args) -> int:
-    from iadsim.sweep.run import run_sweep  # imports JAX: see iadsim.cli
+    from iadsim.sweep.run import run_sweep  # xarray (JAX to compute): see iadsim.cli
 
     if args.output.suffix != ".nc":
         raise InputError("--output", "end in .nc (NetCDF)", str(args.output))

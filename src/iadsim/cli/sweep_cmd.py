@@ -197,7 +197,7 @@ def runner_description(args: argparse.Namespace) -> str:
 
 
 def run(args) -> int:
-    from iadsim.sweep.run import kept_cases, run_sweep  # imports JAX: see iadsim.cli
+    from iadsim.sweep.run import kept_cases, run_sweep  # xarray (JAX to compute): see iadsim.cli
 
     check_output_and_runner(args)
     spec = spec_from_args(args)

@@ -14,7 +14,7 @@ from iadsim.montecarlo.distributions import DISTRIBUTIONS, Dispersion
 from iadsim.montecarlo.sampling import inputs_dataset, sample_values
 from iadsim.montecarlo.spec import SAMPLERS, MonteCarloSpec, StopRule, from_dict, load
 
-# The runs import JAX (through iadsim.sweep.run): loaded when called, so that reading and
+# The runs import JAX (through iadsim.sweep.chunks): loaded when called, so that reading and
 # checking a spec (the CLI's start-up) does not pay for it.
 
 

@@ -22,6 +22,7 @@ import contextlib
 import json
 import os
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,23 @@ except ImportError:  # not POSIX: no lock
 
 from iadsim.errors import InputError
 from iadsim.provenance import source_digest
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """One compiled batch of a sweep's plan (its manifest): which cases, with which
+    solver."""
+
+    index: int
+    solver: str
+    cases: tuple
+
+    def to_dict(self) -> dict:
+        return {"index": self.index, "solver": self.solver, "cases": list(self.cases)}
+
+    @classmethod
+    def from_dict(cls, table: dict) -> Chunk:
+        return cls(int(table["index"]), str(table["solver"]), tuple(int(c) for c in table["cases"]))
 
 
 class ChunkStore:
