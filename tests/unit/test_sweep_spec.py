@@ -401,3 +401,12 @@ def test_newtonian_coefficients_are_derived_once_per_distinct_geometry(monkeypat
     assert cones[65.0] is not cones[70.0]
     assert float(cones[65.0].coefficients(0.0, 4.5)[0]) != \
         float(cones[70.0].coefficients(0.0, 4.5)[0])
+
+
+def test_few_chunks_run_in_this_process_unless_workers_are_asked_for(monkeypatch):
+    from iadsim.sweep import run
+
+    monkeypatch.setattr(run, "default_workers", lambda: 2)
+    assert run.local_workers(None, 1) == 1 and run.local_workers(None, 2) == 1
+    assert run.local_workers(None, 3) is None  # the default: one process per core
+    assert run.local_workers(2, 2) == 2 and run.local_workers(3, 1) == 1

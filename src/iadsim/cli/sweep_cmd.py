@@ -193,7 +193,8 @@ def runner_description(args: argparse.Namespace) -> str:
     """Where the chunks run, in words (for the start-up line)."""
     return (f"dask scheduler {args.scheduler}" if args.scheduler else
             f"dask LocalCluster of {args.local_cluster}" if args.local_cluster else
-            f"{args.workers} local process(es)" if args.workers else "local processes")
+            f"{args.workers} local process(es)" if args.workers else
+            "local processes, or this one for up to one chunk per core")
 
 
 def run(args) -> int:

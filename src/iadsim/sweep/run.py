@@ -30,7 +30,7 @@ import numpy as np
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep import history
-from iadsim.sweep.distributed import make_runner
+from iadsim.sweep.distributed import default_workers, make_runner
 from iadsim.sweep.spec import SweepSpec
 from iadsim.sweep.store import Chunk, ChunkStore, default_directory
 
@@ -54,6 +54,17 @@ def _compute_side():
     from iadsim.sweep import chunks
 
     return chunks
+
+
+def local_workers(workers: int | None, missing: int) -> int | None:
+    """Local worker processes for ``missing`` chunks: this process alone for one chunk, and
+    by default (``workers`` None) for no more chunks than cores too.  Starting a worker
+    (imports, program loads: 3-6 s) then costs more than it saves: a warm 64-case
+    free-flight sweep (2 chunks) took 21.5 and 22.5 s in this process, 23.7 and 26.4 s on
+    two workers; at 4 chunks the two were within the machine's noise (22.5-26.8 s)."""
+    if missing <= 1 or (workers is None and missing <= default_workers()):
+        return 1
+    return workers
 
 
 def _interface_values(spec: SweepSpec) -> dict[str, np.ndarray]:
@@ -149,7 +160,7 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
     if missing:
         own = runner is None
         if own:
-            runner = make_runner(workers if len(missing) > 1 else 1, scheduler,
+            runner = make_runner(local_workers(workers, len(missing)), scheduler,
                                  cluster_workers, client)
         runner_name = runner.name
         try:
