@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
-from PIL import Image
 
 from iadsim import presets
 from iadsim.design.continuation import Box, trace_boundaries
@@ -90,10 +89,8 @@ def fig6_section(root, maps):
 
 def _stored_text(path: Path, key: str | None) -> str | None:
     """The paragraph stored in ``path`` when it was drawn from inputs with digest ``key``."""
-    if key is None or figures.drawn_from(path) != key:
-        return None
-    with Image.open(path) as image:
-        return image.text.get(TEXT_KEY)
+    entries = figures.png_text(path) if key is not None else {}
+    return entries.get(TEXT_KEY) if entries.get(figures.INPUTS_KEY) == key else None
 
 
 def _draw_fig6_boundary(path: Path, k, e, fitted, accepted, key: str | None) -> str:

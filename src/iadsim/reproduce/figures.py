@@ -38,14 +38,19 @@ def inputs_digest(name: str, inputs) -> str | None:
         return None
 
 
+def png_text(path: Path) -> dict:
+    """The text entries of the PNG at ``path``; empty when it is missing or unreadable."""
+    try:
+        with Image.open(path) as image:
+            return dict(getattr(image, "text", {}))
+    except OSError:  # missing, or not an image
+        return {}
+
+
 def drawn_from(path: Path) -> str | None:
     """The inputs digest stored in the PNG at ``path``; None when it is missing, unreadable
     or has none."""
-    try:
-        with Image.open(path) as image:
-            return getattr(image, "text", {}).get(INPUTS_KEY)
-    except OSError:  # missing, or not an image
-        return None
+    return png_text(path).get(INPUTS_KEY)
 
 
 def _redrawn_when_changed(draw):

@@ -136,7 +136,7 @@ class ChunkStore:
     def _stamp(self, output: Path) -> dict:
         """What the output assembled now would be made of: every chunk file's name, size
         and modification time, the package source, and the output file's size and time."""
-        chunks = sorted(self.directory.glob(f"chunk-{self.spec_hash}-*.npz"))
+        chunks = [self.path(index) for index in sorted(self.completed())]
         return {"chunks": [[p.name, *_size_and_time(p)] for p in chunks],
                 "source": source_digest(), "output": str(output.resolve()),
                 "output_file": _size_and_time(output) if output.exists() else None}
