@@ -3,6 +3,10 @@ equations, many records at once) against known answers and against the reference
 ``fit_decay`` (MINPACK through ``leastsq``), whose decisions it shares."""
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -253,3 +257,33 @@ def test_iterates_are_minpacks(name):
     assert code[0] > 0
     assert nfev[0] == info["nfev"]
     np.testing.assert_allclose(problems.params(0, x[0]), want, rtol=1e-9, atol=1e-12)
+
+
+_FIT_IN_A_NEW_PROCESS = """
+import hashlib, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from test_fast_fit import FIELDS, RECORDS
+from iadsim.analysis import lmder
+from iadsim.analysis.fast_fit import fit_many
+fitted = fit_many(RECORDS.values())
+values = np.array([[getattr(r, f) for f in FIELDS] for r in fitted], dtype=float)
+hits = sum(lmder._refine_all.stats.cache_hits.values())
+print(hashlib.sha256(values.tobytes()).hexdigest(), hits)
+"""
+
+
+@pytest.mark.slow  # two processes, one of which compiles every kernel (~45 s)
+def test_kernels_compiled_in_this_process_give_the_bits_of_the_cached_ones(tmp_path):
+    """A process that compiles the kernels (an empty numba cache: a fresh install, or any
+    kernel source edited) fits the bits of a later process that loads them from the cache:
+    else a sweep resumed after a cold start differs from the uninterrupted one (it did, by
+    up to 1e-14 in B, while the kernels contracted multiply-adds)."""
+    environment = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    runs = [subprocess.run([sys.executable, "-c", _FIT_IN_A_NEW_PROCESS,
+                            str(Path(__file__).parent)], env=environment, check=True,
+                           capture_output=True, text=True).stdout.split()
+            for _ in range(2)]
+    (compiled_digest, compiled_hits), (loaded_digest, loaded_hits) = runs
+    assert int(compiled_hits) == 0 and int(loaded_hits) > 0  # compiled, then loaded
+    assert loaded_digest == compiled_digest

@@ -16,12 +16,16 @@ from pathlib import Path
 import numba
 from numba import njit
 
-#: The modules whose compiled code calls into one another.
-KERNEL_MODULES = ("small_linalg.py", "eq28_kernels.py", "lmder.py")
+#: The modules whose compiled code calls into one another, and this one (its options are
+#: not part of numba's cache key).
+KERNEL_MODULES = ("compiled.py", "small_linalg.py", "eq28_kernels.py", "lmder.py")
 
-#: Reassociation and contraction only: sums may be vectorised (in an order fixed by the
-#: compiled code), NaN and infinity keep their IEEE meaning.
-FASTMATH = {"reassoc", "contract"}
+#: Reassociation only: sums may be vectorised (in an order fixed by the compiled code), NaN
+#: and infinity keep their IEEE meaning.  Not ``contract``: with it, the fused multiply-adds
+#: of a caller compiled in this process differed from those of the same caller loaded from
+#: numba's cache (a sweep whose fits compiled the kernels gave other last bits, up to 1e-14
+#: in B, than a later process that loaded them: a resumed sweep was not bit-identical).
+FASTMATH = {"reassoc"}
 
 _OPTIONS = {"cache": True, "error_model": "numpy", "fastmath": FASTMATH}
 _REGISTERED: dict[str, list] = {}
