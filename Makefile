@@ -6,16 +6,23 @@ STAMP := $(VENV)/.installed
 
 .PHONY: run quick simulate test chromium lint clean
 
+# Python writes the bytecode of what it imports into .venv and the checkout's __pycache__
+# folders, even where PYTHONDONTWRITEBYTECODE is set: else every process (each sweep worker,
+# each test process) compiles jax, scipy and the rest from source again, ~10 s each.
+# Written as first imported, rather than all of site-packages at install (uv's
+# --compile-bytecode: 49 s of the install on a 2-core machine, against 4 s without).
+unexport PYTHONDONTWRITEBYTECODE
+
 # uv resolves and installs the same versions as pip in a fraction of the time; pip is the
-# fallback where uv cannot be installed.  --compile-bytecode as pip does: where
-# PYTHONDONTWRITEBYTECODE is set, every process would otherwise compile its imports anew.
-# Then the eq-28 fit's numba kernels are compiled once into their cache, so that parallel
-# sweep workers and test processes load them instead of each compiling them.
+# fallback where uv cannot be installed.  The venv is made without pip (ensurepip: ~10 s)
+# unless the fallback needs it.  Then the eq-28 fit's numba kernels are compiled once into
+# their cache, so that parallel sweep workers and test processes load them instead of each
+# compiling them.
 $(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	($(BIN)/pip install --quiet uv && \
-	  $(BIN)/uv pip install --quiet --compile-bytecode --python $(BIN)/python -e ".[test]") || \
-	  $(BIN)/pip install --quiet -e ".[test]"
+	$(PYTHON) -m venv --without-pip $(VENV)
+	($(PYTHON) -m pip install --quiet --root-user-action=ignore --target $(VENV)/uv uv && \
+	  $(VENV)/uv/bin/uv pip install --quiet --python $(BIN)/python -e ".[test]") || \
+	  ($(BIN)/python -m ensurepip --upgrade && $(BIN)/pip install --quiet -e ".[test]")
 	$(BIN)/python -c "from iadsim.analysis.fast_fit import compile_kernels; compile_kernels()"
 	touch $(STAMP)
 
