@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from iadsim import scalar_math
 from iadsim.case import Case
 from iadsim.environment import Environment
 from iadsim.vehicle import Body, Vehicle
@@ -251,6 +252,16 @@ class EquationsOfMotion:
             m * a_cm[i] - loads.aero_force[i] - loads.thrust_force[i] - loads.gravity_force[i]
             for i in range(2)
         )
+
+    def one_state(self, t, y):
+        """dy/dt at one state vector ``y``: :meth:`__call__`'s value, evaluated on Python
+        floats (:mod:`iadsim.scalar_math`, about twice as fast: SciPy's integrators call
+        this), or with numpy where ``math`` raises (an overflowing or non-physical state:
+        numpy's inf and NaN are what the caller checks)."""
+        try:
+            return self(t, y.tolist(), scalar_math)
+        except (ArithmeticError, ValueError):
+            return self(t, y)
 
     def __call__(self, t, y, xp=np):
         """dy/dt for state ``y`` (time does not enter explicitly)."""

@@ -37,7 +37,7 @@ def _guarded(eom: EquationsOfMotion, max_evaluations: int):
             raise _SolverAbort(f"max_steps: more than {max_evaluations} evaluations")
         if not np.all(np.isfinite(y)):
             raise _SolverAbort(f"non-finite state at t = {t:.6g} s")
-        dydt = eom(t, y)
+        dydt = eom.one_state(t, y)
         if not np.all(np.isfinite(dydt)):
             raise _SolverAbort(f"non-finite state derivative at t = {t:.6g} s")
         return dydt

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from iadsim import scalar_math
 from iadsim.case import Case
 from iadsim.constants import DEG
 from iadsim.dynamics import flow_at_c
@@ -112,10 +113,19 @@ class StopRules:
         events = []
         for name in self.names:
             def event(t, y, margin=MARGINS[name]):
-                return margin(y, atmosphere, case.stop_mach, alpha_limit)
+                return _one_state(margin, y, atmosphere, case.stop_mach, alpha_limit)
             event.terminal, event.direction = True, 1
             events.append(event)
         return events
+
+
+def _one_state(margin, y, *arguments):
+    """``margin`` at one state vector on Python floats (:mod:`iadsim.scalar_math`: the same
+    bits), or with numpy where ``math`` raises."""
+    try:
+        return margin(y.tolist(), *arguments, scalar_math)
+    except (ArithmeticError, ValueError):
+        return margin(y, *arguments)
 
 
 def alpha_limit_rad(case: Case) -> float | None:

@@ -68,7 +68,10 @@ def stiff_kappa(vehicle: Vehicle) -> float:
 
 
 def integrate(eom, y0, t_end, **kwargs):
-    solution = solve_ivp(eom, (0.0, t_end), np.asarray(y0, dtype=float), method="DOP853",
+    """DOP853 at RTOL, ATOL; an ``EquationsOfMotion`` is evaluated as the reference path does
+    (``one_state``: the bits of ``eom(t, y)``, tests/unit/test_scalar_math.py)."""
+    field = eom.one_state if isinstance(eom, EquationsOfMotion) else eom
+    solution = solve_ivp(field, (0.0, t_end), np.asarray(y0, dtype=float), method="DOP853",
                          rtol=RTOL, atol=ATOL, **kwargs)
     assert solution.status == 0, solution.message
     return solution
@@ -184,7 +187,7 @@ def test_damper_dissipates_exactly_its_power():
     eom = EquationsOfMotion(vehicle, ATMOSPHERE, 0.0, False)
 
     def augmented(t, z):
-        return np.append(eom(t, z[:8]), eta * (z[2] - z[3]) ** 2)
+        return np.append(eom.one_state(t, z[:8]), eta * (z[2] - z[3]) ** 2)
 
     y0 = state(u=5.0, w=1.0, q=0.3, q_iad=-0.5, theta=0.2, theta_iad=0.25)
     solution = integrate(augmented, np.append(y0, 0.0), 1.0)
