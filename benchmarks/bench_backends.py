@@ -4,7 +4,7 @@ The same sample of cases spanning the map (kappa_hat 1e-3..1e3 and eta_hat 0.05.
 log-uniform, seeded) is integrated
 
 - by the SciPy reference path, one case after the other (``iadsim.simulate``: LSODA,
-  NumPy right-hand side, rtol 1e-8, atol 1e-10), and
+  right-hand side on Python floats, rtol 1e-8, atol 1e-10), and
 - by the batched backend in this same process: cases grouped by stiffness as a sweep does
   (Tsit5 / Kvaerno4), one compiled call per group.
 

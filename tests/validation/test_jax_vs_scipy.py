@@ -2,8 +2,8 @@
 
 Cases span the map: divergent (low kappa_hat), soft, and the stiff corner (kappa_hat 1000,
 eta_hat 2 or 5: relative-mode eigenvalues of -3000 to -8000 1/s, integrated implicitly).
-The reference is ``iadsim.simulate`` (LSODA, rtol 1e-8, atol 1e-10, NumPy right-hand side)
-on the same 200 /s output grid.
+The reference is ``iadsim.simulate`` (LSODA, rtol 1e-8, atol 1e-10, the right-hand side on
+Python floats) on the same 200 /s output grid.
 """
 
 import math
