@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv --without-pip $(VENV)
 	($(PYTHON) -m pip install --quiet --root-user-action=ignore --target $(VENV)/uv uv && \
 	  $(VENV)/uv/bin/uv pip install --quiet --python $(BIN)/python -e ".[test]") || \
-	  ($(BIN)/python -m ensurepip --upgrade && $(BIN)/pip install --quiet -e ".[test]")
+	  ($(BIN)/python -m ensurepip --upgrade && $(BIN)/python -m pip install --quiet -e ".[test]")
 	$(BIN)/python -c "from iadsim.analysis.fast_fit import compile_kernels; compile_kernels()"
 	touch $(STAMP)
 
