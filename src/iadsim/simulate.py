@@ -4,6 +4,8 @@
 failure is reported in the trajectory (status / reason), never as a silent NaN.
 """
 
+import math
+
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -25,6 +27,11 @@ class _SolverAbort(Exception):
         self.reason = reason
 
 
+def _finite(vector: np.ndarray) -> bool:
+    """Every entry finite (``np.isfinite(vector).all()``, a third of its time on a state)."""
+    return all(map(math.isfinite, vector.tolist()))
+
+
 def _guarded(eom: EquationsOfMotion, max_evaluations: int):
     """``eom`` as a ``solve_ivp`` right-hand side that aborts the run (:class:`_SolverAbort`)
     past ``max_evaluations`` calls or on a non-finite state or derivative; and its call
@@ -35,10 +42,10 @@ def _guarded(eom: EquationsOfMotion, max_evaluations: int):
         calls[0] += 1
         if calls[0] > max_evaluations:
             raise _SolverAbort(f"max_steps: more than {max_evaluations} evaluations")
-        if not np.all(np.isfinite(y)):
+        if not _finite(y):
             raise _SolverAbort(f"non-finite state at t = {t:.6g} s")
         dydt = eom.one_state(t, y)
-        if not np.all(np.isfinite(dydt)):
+        if not _finite(dydt):
             raise _SolverAbort(f"non-finite state derivative at t = {t:.6g} s")
         return dydt
 
