@@ -258,10 +258,7 @@ class EquationsOfMotion:
         floats (:mod:`iadsim.scalar_math`, about twice as fast: SciPy's integrators call
         this), or with numpy where ``math`` raises (an overflowing or non-physical state:
         numpy's inf and NaN are what the caller checks)."""
-        try:
-            return self(t, y.tolist(), scalar_math)
-        except (ArithmeticError, ValueError):
-            return self(t, y)
+        return scalar_math.on_floats(self, t, y)
 
     def __call__(self, t, y, xp=np):
         """dy/dt for state ``y`` (time does not enter explicitly)."""

@@ -5,11 +5,12 @@ The physics functions take an array namespace ``xp`` (numpy, or jax.numpy in the
 backend).  SciPy's integrators call the vector field with one state at a time, where numpy's
 per-call overhead on 0-d values is most of the cost: the same functions evaluated on Python
 floats with this namespace are about twice as fast.  ``math`` raises where numpy returns
-inf or NaN (overflow, a domain error, a division by zero); callers that must keep numpy's
-values there evaluate again with numpy (:meth:`iadsim.dynamics.EquationsOfMotion.one_state`).
+inf or NaN (overflow, a domain error, a division by zero): :func:`on_floats` evaluates
+again with numpy there, so its callers see numpy's values.
 """
 
 import math
+import sys
 
 import numpy as np
 
@@ -26,6 +27,17 @@ def where(condition, if_true, if_false):
     if isinstance(condition, bool | np.bool_):
         return if_true if condition else if_false
     return np.where(condition, if_true, if_false)
+
+
+def on_floats(function, *arguments):
+    """``function(*arguments, xp=<this namespace>)`` with every numpy array argument as a
+    list of Python floats (the values of ``function(*arguments)``, bit for bit), or
+    ``function(*arguments)`` itself where ``math`` raises."""
+    try:
+        return function(*(a.tolist() if isinstance(a, np.ndarray) else a for a in arguments),
+                        xp=sys.modules[__name__])
+    except (ArithmeticError, ValueError):
+        return function(*arguments)
 
 
 def __getattr__(name):

@@ -113,19 +113,11 @@ class StopRules:
         events = []
         for name in self.names:
             def event(t, y, margin=MARGINS[name]):
-                return _one_state(margin, y, atmosphere, case.stop_mach, alpha_limit)
+                return scalar_math.on_floats(margin, y, atmosphere, case.stop_mach,
+                                             alpha_limit)
             event.terminal, event.direction = True, 1
             events.append(event)
         return events
-
-
-def _one_state(margin, y, *arguments):
-    """``margin`` at one state vector on Python floats (:mod:`iadsim.scalar_math`: the same
-    bits), or with numpy where ``math`` raises."""
-    try:
-        return margin(y.tolist(), *arguments, scalar_math)
-    except (ArithmeticError, ValueError):
-        return margin(y, *arguments)
 
 
 def alpha_limit_rad(case: Case) -> float | None:

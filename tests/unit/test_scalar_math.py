@@ -66,7 +66,7 @@ def test_stop_margins_give_the_bits_of_the_numpy_evaluation(name):
     for y in _states(np.random.default_rng(5), 100):
         for margin in MARGINS.values():
             expected = margin(y, atmosphere, 2.5, 0.5)
-            got = margin(y.tolist(), atmosphere, 2.5, 0.5, scalar_math)
+            got = scalar_math.on_floats(margin, y, atmosphere, 2.5, 0.5)
             assert np.float64(got).tobytes() == np.float64(expected).tobytes()
 
 
