@@ -21,6 +21,7 @@ import tomli_w
 from iadsim import config, design, presets
 from iadsim import montecarlo as mc
 from iadsim.cli import main
+from iadsim.cli.montecarlo_cmd import SAMPLER_HELP
 from iadsim.montecarlo import statistics
 from iadsim.simulate import simulate
 from iadsim.sweep import dataset as sweep_dataset
@@ -176,3 +177,17 @@ def test_worker_processes_give_the_serial_dataset(mixed, assert_datasets_identic
     tests/integration/test_sweep.py checks the same of the sweep machinery by default)."""
     spec, reference = mixed
     assert_datasets_identical(reference, mc.run(spec, workers=2))
+
+
+def test_an_unknown_sampler_is_refused_naming_it_and_the_help_lists_every_sampler(tmp_path,
+                                                                                 capsys):
+    spec = tmp_path / "mc.toml"
+    spec.write_text(tomli_w.dumps(tables([{"path": "interface.kappa_hat",
+                                           "distribution": "uniform", "low": 1.0,
+                                           "high": 2.0}], n=4)))
+    code = main(["montecarlo", str(spec), "--sampler", "halton", "-o", str(tmp_path / "o.nc")])
+    error = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in error
+    assert "--sampler" in error and "'halton'" in error
+    assert all(name in error and name in SAMPLER_HELP for name in mc.SAMPLERS)
+    assert not (tmp_path / "o.nc").exists()

@@ -7,15 +7,21 @@ import sys
 import numpy as np
 import pytest
 import xarray as xr
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from iadsim.cli import main
 from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep.distributed import ThreadRunner
 from iadsim.sweep.history import SAMPLES
 from iadsim.sweep.run import kept_cases, run_sweep
 from iadsim.sweep.spec import Axis, SweepSpec, from_json
 from iadsim.sweep.store import ChunkStore
 
 KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
+
+
+def blas_threads() -> int:
+    return max(pool["num_threads"] for pool in threadpool_info() if pool["user_api"] == "blas")
 
 
 def small_spec(**changes):
@@ -138,6 +144,24 @@ def test_local_processes_give_the_serial_result(tmp_path, reference):
     dataset, summary = run_sweep(small_spec(), tmp_path / "p.nc", workers=2)
     assert summary.runner == "processes"
     xr.testing.assert_identical(dataset, serial)
+
+
+def test_threads_give_the_serial_result_bit_for_bit(tmp_path, reference,
+                                                    assert_datasets_identical):
+    """Chunks integrated and fitted side by side in two threads of this process (what a
+    sweep of up to one chunk per core runs on by default), BLAS at two threads outside
+    them (a user's shell): the runner holds it to one for both, and restores it."""
+    _, serial, _ = reference
+    with threadpool_limits(2, user_api="blas"):
+        runner = ThreadRunner(2)
+        try:
+            dataset, summary = run_sweep(small_spec(), tmp_path / "t.nc", runner=runner)
+            assert blas_threads() == 1
+        finally:
+            runner.close()
+        assert blas_threads() == 2
+    assert summary.runner == "threads" and summary.computed_cases == 9
+    assert_datasets_identical(serial, dataset)
 
 
 def test_list_dimension_and_other_parameters(tmp_path):

@@ -404,9 +404,18 @@ def test_newtonian_coefficients_are_derived_once_per_distinct_geometry(monkeypat
 
 
 def test_few_chunks_run_in_this_process_unless_workers_are_asked_for(monkeypatch):
-    from iadsim.sweep import run
+    from iadsim.sweep import distributed
 
-    monkeypatch.setattr(run, "default_workers", lambda: 2)
-    assert run.local_workers(None, 1) == 1 and run.local_workers(None, 2) == 1
-    assert run.local_workers(None, 3) is None  # the default: one process per core
-    assert run.local_workers(2, 2) == 2 and run.local_workers(3, 1) == 1
+    monkeypatch.setattr(distributed, "default_workers", lambda: 2)
+
+    def chosen(workers, chunks):
+        runner = distributed.local_runner(workers, chunks)
+        try:
+            return runner.name, runner.workers
+        finally:
+            runner.close()
+
+    assert chosen(None, 1) == ("serial", 1) and chosen(3, 1) == ("serial", 1)
+    assert chosen(None, 2) == ("threads", 2)  # up to one chunk per core: threads here
+    assert chosen(None, 3) == ("processes", 2)  # beyond: one process per core
+    assert chosen(2, 2) == ("processes", 2) and chosen(1, 5) == ("serial", 1)

@@ -27,7 +27,10 @@ KERNEL_MODULES = ("compiled.py", "small_linalg.py", "eq28_kernels.py", "lmder.py
 #: in B, than a later process that loaded them: a resumed sweep was not bit-identical).
 FASTMATH = {"reassoc"}
 
-_OPTIONS = {"cache": True, "error_model": "numpy", "fastmath": FASTMATH}
+#: ``nogil``: a kernel runs without Python's global lock, so the fits of chunks in two threads
+#: (:class:`iadsim.sweep.distributed.ThreadRunner`) run at once (the same bits: a 64-case
+#: free-flight map's fits were identical with and without it).
+_OPTIONS = {"cache": True, "error_model": "numpy", "fastmath": FASTMATH, "nogil": True}
 _REGISTERED: dict[str, list] = {}
 
 

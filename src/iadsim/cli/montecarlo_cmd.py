@@ -5,6 +5,10 @@ The command parses the spec (a run configuration plus ``[montecarlo]``), calls
 :func:`iadsim.montecarlo.compute.run_with_summary`, shows a progress bar, prints the
 probabilities and percentiles, and writes the NetCDF dataset (and ``--report DIR``).
 Rerunning the same command after an interruption computes only the missing chunks.
+
+:mod:`iadsim.montecarlo` (scipy.stats, SALib and xarray: about 1.5 s) is imported by the
+handler, as the other commands' library parts are (:mod:`iadsim.cli`): every ``iadsim``
+command registers this one at start-up.
 """
 
 from __future__ import annotations
@@ -20,11 +24,10 @@ from iadsim.cli.sweep_cmd import (
     runner_description,
 )
 from iadsim.errors import InputError
-from iadsim.montecarlo import spec as mc_spec
-from iadsim.montecarlo import statistics
-from iadsim.montecarlo.spec import SAMPLERS
-from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep.store import default_directory
+
+#: What ``--sampler`` may name (``iadsim.montecarlo.spec.SAMPLERS``, checked by the handler).
+SAMPLER_HELP = "override the spec's sampler: random, lhs, sobol or saltelli"
 
 
 def register(commands) -> None:
@@ -42,7 +45,7 @@ def register(commands) -> None:
                         help="runs (default: the spec's n; saltelli: the base size N)")
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help="output NetCDF file (.nc); chunks are kept in OUTPUT.chunks/")
-    parser.add_argument("--sampler", choices=SAMPLERS, help="override the spec's sampler")
+    parser.add_argument("--sampler", help=SAMPLER_HELP)
     parser.add_argument("--seed", type=int, help="override the spec's seed")
     parser.add_argument("--fit", action="store_true", help="also compute the eq-28 fits")
     parser.add_argument("--report", type=Path, metavar="DIR",
@@ -54,6 +57,10 @@ def register(commands) -> None:
 
 
 def spec_from_args(args: argparse.Namespace):
+    from iadsim.montecarlo import spec as mc_spec  # scipy.stats: see the module docstring
+
+    if args.sampler is not None and args.sampler not in mc_spec.SAMPLERS:
+        raise InputError("--sampler", f"be one of {', '.join(mc_spec.SAMPLERS)}", args.sampler)
     if not args.spec.is_file():
         raise InputError("spec", "be an existing TOML file", str(args.spec))
     if args.n is not None and args.n < 1:
@@ -63,7 +70,9 @@ def spec_from_args(args: argparse.Namespace):
 
 
 def run(args) -> int:
+    from iadsim.montecarlo import statistics
     from iadsim.montecarlo.compute import run_with_summary  # imports JAX: only when run
+    from iadsim.sweep import dataset as sweep_dataset
 
     check_output_and_runner(args)
     spec = spec_from_args(args)

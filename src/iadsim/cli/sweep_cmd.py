@@ -169,7 +169,8 @@ def add_runner_arguments(parser: argparse.ArgumentParser) -> None:
     checked by :func:`check_output_and_runner`)."""
     where = parser.add_argument_group("where the chunks run")
     where.add_argument("--workers", type=int,
-                       help="local worker processes (default: one per core)")
+                       help="local worker processes (default: threads of this process for "
+                       "up to one chunk per core, else one process per core)")
     where.add_argument("--scheduler", metavar="ADDRESS",
                        help="dask.distributed scheduler address, e.g. tcp://host:8786")
     where.add_argument("--local-cluster", type=int, metavar="N",
@@ -194,7 +195,7 @@ def runner_description(args: argparse.Namespace) -> str:
     return (f"dask scheduler {args.scheduler}" if args.scheduler else
             f"dask LocalCluster of {args.local_cluster}" if args.local_cluster else
             f"{args.workers} local process(es)" if args.workers else
-            "local processes, or this one for up to one chunk per core")
+            "threads of this process for up to one chunk per core, else local processes")
 
 
 def run(args) -> int:

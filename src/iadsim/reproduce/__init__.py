@@ -43,7 +43,7 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
         defaults); a different setting is a different spec, stored beside the default's.
     workers
         Worker processes of the one pool all maps run in (default: one per core; the quick
-        grid: this process, where compilation dominates).
+        grid: one thread of this process per core, where compilation dominates).
     """
     started = time.perf_counter()
     root = Path(root)
@@ -54,7 +54,7 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
         validation, validation_table = cases.validation_section(root)
         runs = cases.named_runs(root)
     results = maps.compute(root, grid, show_progress,
-                           workers=1 if quick and workers is None else workers, solver=solver)
+                           workers=workers, threads=quick, solver=solver)
     map_data = maps.as_maps(results)
     map_sections = maps.sections(root, results, map_data)
     verdicts = claims.evaluate(map_data, runs, validation_table)

@@ -5,6 +5,9 @@ yielding ``(handle, result)``, and ``close(cancel)`` -- and runs the same chunk 
 the same inputs, so the results do not depend on the runner (tests/integration).
 
 - :class:`SerialRunner`: in this process (one compile, no start-up cost).
+- :class:`ThreadRunner`: threads of this process, for a few chunks: no start-up cost, and
+  the chunks still run side by side, since the compiled programs (XLA) and the fit's
+  kernels (numba, ``nogil``) run without Python's global lock.
 - :class:`ProcessRunner`: ``concurrent.futures.ProcessPoolExecutor`` with the *spawn* start
   method (JAX is not fork-safe); each worker compiles once and keeps its programs.
 - :class:`DaskRunner`: a ``dask.distributed`` client, to a scheduler address or to a
@@ -30,7 +33,9 @@ import gc
 import multiprocessing
 import os
 import signal
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
+
+from threadpoolctl import threadpool_limits
 
 from iadsim.errors import InputError
 
@@ -126,16 +131,8 @@ def _leave_on_interrupt() -> None:
     signal.signal(signal.SIGINT, lambda *_: os._exit(128 + signal.SIGINT))
 
 
-class ProcessRunner:
-    """Local worker processes (spawned)."""
-
-    name = "processes"
-
-    def __init__(self, workers: int) -> None:
-        self.workers = workers
-        self._pool = ProcessPoolExecutor(
-            max_workers=workers, mp_context=_EnvironmentSpawnContext(worker_environment()),
-            initializer=_leave_on_interrupt)
+class _PoolRunner:
+    """A ``concurrent.futures`` executor as a runner (``self._pool``)."""
 
     def submit(self, fn, *args):
         return self._pool.submit(fn, *args)
@@ -149,6 +146,45 @@ class ProcessRunner:
 
     def close(self, cancel: bool = False) -> None:
         self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
+
+
+class ProcessRunner(_PoolRunner):
+    """Local worker processes (spawned)."""
+
+    name = "processes"
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=_EnvironmentSpawnContext(worker_environment()),
+            initializer=_leave_on_interrupt)
+
+
+class ThreadRunner(_PoolRunner):
+    """Threads of this process.
+
+    For as many chunks as cores: a worker process costs 3-6 s to start (imports, program
+    loads) before its first chunk, a thread nothing, and two chunks still integrate and fit
+    at once.  The results are those of :class:`SerialRunner`, bit for bit (each chunk's
+    programs and kernels are the same whichever thread runs them).  On Ctrl-C the chunks
+    not started are cancelled; the process exits once the running ones return (threads
+    cannot be stopped part-way), and their results are not kept.
+
+    BLAS is held to one thread from start to :meth:`close`, as in a worker process: the
+    fits' own limit (:func:`iadsim.analysis.fast_fit.fit_many`) is process-wide, and a
+    thread leaving it would restore two BLAS threads under the other thread's fits.
+    """
+
+    name = "threads"
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self._blas = threadpool_limits(1, user_api="blas")
+        self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="iadsim-chunk")
+
+    def close(self, cancel: bool = False) -> None:
+        super().close(cancel)
+        self._blas.restore_original_limits()
 
 
 class DaskRunner:
@@ -250,3 +286,16 @@ def make_runner(workers: int | None = None, scheduler: str | None = None,
     if workers < 1:
         raise InputError("workers", "be >= 1", workers)
     return SerialRunner() if workers == 1 else ProcessRunner(workers)
+
+
+def local_runner(workers: int | None, chunks: int):
+    """The runner of ``chunks`` chunks on this machine: this process for one chunk;
+    ``workers`` processes when given (1: this process); by default threads of this process
+    for up to one chunk per core (:class:`ThreadRunner`: a warm 64-case free-flight sweep,
+    2 chunks, took 10.0-11.1 s in one thread and 7.6-8.0 s in two), one process per core
+    beyond."""
+    if chunks <= 1:
+        return SerialRunner()
+    if workers is None and chunks <= default_workers():
+        return ThreadRunner(chunks)
+    return make_runner(workers)

@@ -30,7 +30,7 @@ import numpy as np
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep import history
-from iadsim.sweep.distributed import default_workers, make_runner
+from iadsim.sweep.distributed import local_runner, make_runner
 from iadsim.sweep.spec import SweepSpec
 from iadsim.sweep.store import Chunk, ChunkStore, default_directory
 
@@ -54,17 +54,6 @@ def _compute_side():
     from iadsim.sweep import chunks
 
     return chunks
-
-
-def local_workers(workers: int | None, missing: int) -> int | None:
-    """Local worker processes for ``missing`` chunks: this process alone for one chunk, and
-    by default (``workers`` None) for no more chunks than cores too.  Starting a worker
-    (imports, program loads: 3-6 s) then costs more than it saves: a warm 64-case
-    free-flight sweep (2 chunks) took 21.5 and 22.5 s in this process, 23.7 and 26.4 s on
-    two workers; at 4 chunks the two were within the machine's noise (22.5-26.8 s)."""
-    if missing <= 1 or (workers is None and missing <= default_workers()):
-        return 1
-    return workers
 
 
 def _interface_values(spec: SweepSpec) -> dict[str, np.ndarray]:
@@ -115,9 +104,11 @@ def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
     store_directory
         Where chunks go (None and no ``output``: nothing is stored, nothing resumes).
     workers, scheduler, cluster_workers, client
-        Where chunks run (:func:`iadsim.sweep.distributed.make_runner`): local processes
-        (default one per core), a dask scheduler address, a local dask cluster of N
-        workers, or an existing ``distributed.Client``.
+        Where chunks run: local processes (``workers``; by default threads of this process
+        for up to one chunk per core, else one process per core:
+        :func:`iadsim.sweep.distributed.local_runner`), a dask scheduler address, a local
+        dask cluster of N workers, or an existing ``distributed.Client``
+        (:func:`iadsim.sweep.distributed.make_runner`).
     runner
         An open runner to use instead (not closed here): several sweeps in one pool keep
         the programs its workers compiled (``iadsim reproduce``).
@@ -160,8 +151,9 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
     if missing:
         own = runner is None
         if own:
-            runner = make_runner(local_workers(workers, len(missing)), scheduler,
-                                 cluster_workers, client)
+            runner = (local_runner(workers, len(missing))
+                      if client is None and scheduler is None and cluster_workers is None
+                      else make_runner(workers, scheduler, cluster_workers, client))
         runner_name = runner.name
         try:
             computed = _compute(spec, missing, radius, runner, store, results,
