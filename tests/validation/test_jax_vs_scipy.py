@@ -14,7 +14,7 @@ import pytest
 from iadsim import presets, simulate
 from iadsim.analysis.fit import fit_decay
 from iadsim.analysis.modes import linear_modes
-from iadsim.backends import TERMINATIONS, BackendOptions
+from iadsim.backends import TERMINATIONS, BackendOptions, jacobians
 from iadsim.backends import jax_backend as jb
 from iadsim.sweep.chunks import build_batch, linear_map
 from iadsim.sweep.spec import Axis, SweepSpec
@@ -170,3 +170,22 @@ def test_the_vector_field_is_the_numpy_one():
         g = found[group]
         eom = equations_for(g.vehicle_at(position), g.environment, g.case)
         np.testing.assert_allclose(ours[row], eom(0.0, states[row]), rtol=1e-12, atol=1e-9)
+
+
+def test_one_jacobian_program_serves_every_batch_of_up_to_64_cases():
+    """The spectral radius and the modal eigenvalues of each case alone are those it has in
+    its batch, bit for bit, and no batch size up to 64 compiles another program."""
+    spec = _spec("free-flight")
+    batch, _, _ = build_batch(spec, np.arange(spec.size))
+    coordinates = ("speed_m_s", "alpha_rad", "q_rad_s", "q_iad_rad_s", "delta_theta_rad")
+    radius = jb.spectral_radius(batch)
+    modal = jb.modal_eigenvalues(batch.eom, batch.y0, coordinates)
+    programs = (jacobians._jacobians._cache_size(), jacobians._modal_jacobians._cache_size())
+    for row in range(batch.size):
+        alone = batch.take([row])
+        assert jb.spectral_radius(alone)[0] == radius[row]
+        np.testing.assert_array_equal(jb.modal_eigenvalues(alone.eom, alone.y0, coordinates)[0],
+                                      modal[row])
+    assert jb.spectral_radius(batch.take(np.arange(64) % batch.size)).shape == (64,)
+    assert (jacobians._jacobians._cache_size(),
+            jacobians._modal_jacobians._cache_size()) == programs

@@ -33,17 +33,33 @@ def _eigenvalues(matrices):
     return jnp.linalg.eigvals(matrices)
 
 
+#: The fewest rows a Jacobian program is compiled for.  A Jacobian costs microseconds and
+#: its program seconds to compile (about 3 s on a 2-core machine), so every batch of up to
+#: this many cases -- a sweep's chunk, a small sweep, one case -- shares one program.
+MIN_ROWS = 64
+
+
+def _padding(count: int) -> np.ndarray:
+    """Row indices of ``count`` cases padded with the last one to at least :data:`MIN_ROWS`
+    (then :func:`~iadsim.backends.batches.program_size`, a power of two)."""
+    rows = padding_rows(count)
+    return np.concatenate([rows, np.full(max(MIN_ROWS - rows.size, 0), count - 1)])
+
+
+def _padded(eom, y):
+    """(eom, y) of ``y.shape[0]`` cases at the rows of :func:`_padding`."""
+    rows = _padding(y.shape[0])
+    return jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[rows], eom), jnp.asarray(y[rows])
+
+
 def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:
     """d(dy/dt)/dy (n, 8, 8) by forward-mode AD of the vector field, at states ``y`` (n, 8)
-    (computed for :func:`~iadsim.backends.batches.program_size` rows, padded with the
-    last one, so few sizes compile)."""
+    (computed for the rows of :func:`_padding`, so few sizes compile)."""
     return np.asarray(_padded_jacobians(eom, np.asarray(y, dtype=float)))[:len(y)]
 
 
 def _padded_jacobians(eom, y):
-    rows = padding_rows(y.shape[0])
-    eom = jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[rows], eom)
-    return _jacobians(eom, jnp.asarray(y[rows]))
+    return _jacobians(*_padded(eom, y))
 
 
 def spectral_radius(batch: Batch) -> np.ndarray:
@@ -79,9 +95,11 @@ def modal_eigenvalues(eom: EquationsOfMotion, y_ref, coordinates) -> np.ndarray:
     (airspeed, angle of attack, pitch rates, hinge angle, common pitch, altitude), reduced
     to ``coordinates`` (the ones that linearisation keeps), by forward-mode AD instead of
     central differences, vmapped over the cases.  At a trim the coordinates do not matter;
-    at a frozen point of a decelerating flight they do, hence the same ones.
+    at a frozen point of a decelerating flight they do, hence the same ones.  Computed for
+    the rows of :func:`_padding`, as :func:`jacobians`.
     """
     keep = tuple(MODAL_COORDINATES.index(name) for name in coordinates)
     rigid = bool(eom.vehicle.rigid)
-    matrices = _modal_jacobians(eom, jnp.asarray(y_ref, dtype=float), keep, rigid)
-    return np.asarray(_eigenvalues(matrices))
+    y_ref = np.asarray(y_ref, dtype=float)
+    matrices = _modal_jacobians(*_padded(eom, y_ref), keep, rigid)
+    return np.asarray(_eigenvalues(matrices))[:len(y_ref)]
