@@ -29,12 +29,14 @@ def test_a_second_process_loads_the_exported_program_and_gets_the_same_bits(tmp_
 
     cache = tmp_path / "cache"
     run_in_new_process(cache, tmp_path / "first.nc")
-    entries = sorted((cache / "programs").glob("solve-batch-*.bin"))
-    assert len(entries) == 1 and entries[0].stat().st_size > 10_000
-    written = entries[0].stat().st_mtime_ns
+    entries = sorted((cache / "programs").glob("*.bin"))
+    # the batch program and the spectral radius's Jacobian program
+    assert [e.name.split("-")[0] for e in entries] == ["_jacobians", "solve"]
+    assert all(entry.stat().st_size > 10_000 for entry in entries)
+    written = [entry.stat().st_mtime_ns for entry in entries]
     run_in_new_process(cache, tmp_path / "second.nc")
     assert sorted((cache / "programs").glob("*.bin")) == entries  # loaded, not re-exported
-    assert entries[0].stat().st_mtime_ns == written
+    assert [entry.stat().st_mtime_ns for entry in entries] == written
     first = sweep_dataset.read(tmp_path / "first.nc")
     second = sweep_dataset.read(tmp_path / "second.nc")
     for name in ("final_alpha_deg", "max_abs_alpha_deg", "num_steps"):

@@ -180,12 +180,11 @@ def test_one_jacobian_program_serves_every_batch_of_up_to_64_cases():
     coordinates = ("speed_m_s", "alpha_rad", "q_rad_s", "q_iad_rad_s", "delta_theta_rad")
     radius = jb.spectral_radius(batch)
     modal = jb.modal_eigenvalues(batch.eom, batch.y0, coordinates)
-    programs = (jacobians._jacobians._cache_size(), jacobians._modal_jacobians._cache_size())
+    programs = jacobians._program.cache_info().currsize
     for row in range(batch.size):
         alone = batch.take([row])
         assert jb.spectral_radius(alone)[0] == radius[row]
         np.testing.assert_array_equal(jb.modal_eigenvalues(alone.eom, alone.y0, coordinates)[0],
                                       modal[row])
     assert jb.spectral_radius(batch.take(np.arange(64) % batch.size)).shape == (64,)
-    assert (jacobians._jacobians._cache_size(),
-            jacobians._modal_jacobians._cache_size()) == programs
+    assert jacobians._program.cache_info().currsize == programs

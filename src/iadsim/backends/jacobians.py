@@ -9,19 +9,19 @@ from iadsim.backends import jax_config  # noqa: F401 -- first: float64 before di
 
 # isort: split
 
-from functools import partial
+from functools import lru_cache
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from iadsim import modal_coordinates
+from iadsim.backends import program_cache
 from iadsim.backends.batches import Batch, padding_rows
 from iadsim.backends.jax_linalg import XP
 from iadsim.dynamics import EquationsOfMotion
 
 
-@jax.jit
 def _jacobians(eom, y):
     def one(eom_i, y_i):
         return jax.jacfwd(lambda state: eom_i(0.0, state, xp=XP))(y_i)
@@ -46,10 +46,27 @@ def _padding(count: int) -> np.ndarray:
     return np.concatenate([rows, np.full(max(MIN_ROWS - rows.size, 0), count - 1)])
 
 
-def _padded(eom, y):
-    """(eom, y) of ``y.shape[0]`` cases at the rows of :func:`_padding`."""
+def _padded_call(function, eom, y, *settings):
+    """``function(eom, y, *settings)`` of ``y.shape[0]`` cases, computed at the rows of
+    :func:`_padding` by the program of :func:`_program`."""
     rows = _padding(y.shape[0])
-    return jax.tree_util.tree_map(lambda leaf: np.asarray(leaf)[rows], eom), jnp.asarray(y[rows])
+    leaves, treedef = jax.tree_util.tree_flatten(eom)
+    arrays = [np.asarray(leaf)[rows] for leaf in leaves] + [np.asarray(y)[rows]]
+    signature = tuple((a.shape, a.dtype.str) for a in arrays)
+    return _program(function, treedef, signature, settings)(*arrays)
+
+
+@lru_cache(maxsize=32)
+def _program(function, treedef, signature: tuple, settings: tuple):
+    """``function`` as a program of flat arrays (the EOM's leaves, then the states),
+    exported once for every process (:mod:`iadsim.backends.program_cache`): tracing the
+    vector field's Jacobian took ~1.5 s of every sweep's start."""
+    def flat(*arrays):
+        return function(jax.tree_util.tree_unflatten(treedef, arrays[:-1]), arrays[-1],
+                        *settings)
+
+    specs = [jax.ShapeDtypeStruct(shape, np.dtype(dtype)) for shape, dtype in signature]
+    return program_cache.exported(function.__name__, flat, specs, str(treedef), settings)
 
 
 def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:
@@ -59,7 +76,7 @@ def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:
 
 
 def _padded_jacobians(eom, y):
-    return _jacobians(*_padded(eom, y))
+    return _padded_call(_jacobians, eom, y)
 
 
 def spectral_radius(batch: Batch) -> np.ndarray:
@@ -72,7 +89,6 @@ def spectral_radius(batch: Batch) -> np.ndarray:
 MODAL_COORDINATES = modal_coordinates.COORDINATES
 
 
-@partial(jax.jit, static_argnames=("keep", "rigid"))
 def _modal_jacobians(eom, y_ref, keep: tuple, rigid: bool):
     def one(eom_i, y_i):
         z_ref = modal_coordinates.from_state(y_i, XP)
@@ -101,5 +117,5 @@ def modal_eigenvalues(eom: EquationsOfMotion, y_ref, coordinates) -> np.ndarray:
     keep = tuple(MODAL_COORDINATES.index(name) for name in coordinates)
     rigid = bool(eom.vehicle.rigid)
     y_ref = np.asarray(y_ref, dtype=float)
-    matrices = _modal_jacobians(*_padded(eom, y_ref), keep, rigid)
+    matrices = _padded_call(_modal_jacobians, eom, y_ref, keep, rigid)
     return np.asarray(_eigenvalues(matrices))[:len(y_ref)]
