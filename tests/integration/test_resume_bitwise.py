@@ -5,7 +5,7 @@ per case) is run whole with ``workers=2``, so its chunks are computed in spawned
 processes (one BLAS thread each, :func:`iadsim.sweep.distributed.worker_environment`).
 Then, for each chunk in turn, the store is copied with that one chunk file removed (what a
 SIGKILL leaves) and the same call completes it.  With one chunk missing the run computes
-it in this process (``local_runner`` uses no pool for a single chunk), whose history
+it in this process (``make_runner`` uses no pool for a single chunk), whose history
 differs from the workers': other programs compiled and run before, other allocations, and
 BLAS with two threads instead of one (held so here, whatever OPENBLAS_NUM_THREADS the
 suite runs with: a two-thread OpenBLAS sums the pencil's Gram matrix in another order,

@@ -409,7 +409,7 @@ def test_few_chunks_run_in_this_process_unless_workers_are_asked_for(monkeypatch
     monkeypatch.setattr(distributed, "default_workers", lambda: 2)
 
     def chosen(workers, chunks):
-        runner = distributed.local_runner(workers, chunks)
+        runner = distributed.make_runner(workers, chunks=chunks)
         try:
             return runner.name, runner.workers
         finally:

@@ -17,7 +17,7 @@ import numpy as np
 
 from iadsim import modal_coordinates
 from iadsim.backends import program_cache
-from iadsim.backends.batches import Batch, padding_rows
+from iadsim.backends.batches import Batch, program_size
 from iadsim.backends.jax_linalg import XP
 from iadsim.dynamics import EquationsOfMotion
 
@@ -40,10 +40,9 @@ MIN_ROWS = 64
 
 
 def _padding(count: int) -> np.ndarray:
-    """Row indices of ``count`` cases padded with the last one to at least :data:`MIN_ROWS`
-    (then :func:`~iadsim.backends.batches.program_size`, a power of two)."""
-    rows = padding_rows(count)
-    return np.concatenate([rows, np.full(max(MIN_ROWS - rows.size, 0), count - 1)])
+    """Row indices of ``count`` cases padded with the last one to
+    :func:`~iadsim.backends.batches.program_size` rows, at least :data:`MIN_ROWS`."""
+    return np.minimum(np.arange(max(program_size(count), MIN_ROWS)), count - 1)
 
 
 def _padded_call(function, eom, y, *settings):
@@ -52,8 +51,7 @@ def _padded_call(function, eom, y, *settings):
     rows = _padding(y.shape[0])
     leaves, treedef = jax.tree_util.tree_flatten(eom)
     arrays = [np.asarray(leaf)[rows] for leaf in leaves] + [np.asarray(y)[rows]]
-    signature = tuple((a.shape, a.dtype.str) for a in arrays)
-    return _program(function, treedef, signature, settings)(*arrays)
+    return _program(function, treedef, program_cache.signature(arrays), settings)(*arrays)
 
 
 @lru_cache(maxsize=32)
@@ -65,8 +63,8 @@ def _program(function, treedef, signature: tuple, settings: tuple):
         return function(jax.tree_util.tree_unflatten(treedef, arrays[:-1]), arrays[-1],
                         *settings)
 
-    specs = [jax.ShapeDtypeStruct(shape, np.dtype(dtype)) for shape, dtype in signature]
-    return program_cache.exported(function.__name__, flat, specs, str(treedef), settings)
+    return program_cache.exported(function.__name__, flat, program_cache.specs(signature),
+                                  str(treedef), settings)
 
 
 def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:

@@ -32,6 +32,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 import jax
+import numpy as np
 from jax import export
 
 from iadsim import __version__
@@ -70,6 +71,16 @@ def key(*parts) -> str:
     shape a program."""
     text = repr((__version__, source_digest(), jax.__version__, version("diffrax"), *parts))
     return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def signature(arrays) -> tuple:
+    """The ((shape, dtype), ...) of ``arrays``: hashable, the key of a program's inputs."""
+    return tuple((tuple(a.shape), a.dtype.str) for a in arrays)
+
+
+def specs(signature: tuple) -> list:
+    """``jax.ShapeDtypeStruct`` of each input of :func:`signature`, for :func:`exported`."""
+    return [jax.ShapeDtypeStruct(shape, np.dtype(dtype)) for shape, dtype in signature]
 
 
 def exported(name: str, function, specs, *settings):

@@ -351,9 +351,8 @@ def _flat_program(stop_rules, capacity: int, solver_name: str, options: BackendO
         eom = jax.tree_util.tree_unflatten(treedef, arrays[:-8])
         return run(eom, *arrays[-8:])
 
-    specs = [jax.ShapeDtypeStruct(shape, np.dtype(dtype)) for shape, dtype in signature]
-    return program_cache.exported("solve-batch", flat, specs, stop_rules, capacity,
-                                  solver_name, options, str(treedef))
+    return program_cache.exported("solve-batch", flat, program_cache.specs(signature),
+                                  stop_rules, capacity, solver_name, options, str(treedef))
 
 
 def _result_messages() -> dict[int, str]:
@@ -390,9 +389,9 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
         *leaves, padded.y0, padded.stop_mach, padded.alpha_limit_rad,
         *_padded_table(starts, ends, saves, capacity), np.int64(starts.size),
         tolerances(options))]
-    signature = tuple((tuple(a.shape), a.dtype.str) for a in arrays)
     run = _flat_program(batch.structure.stop_rules, capacity, solver_name,
-                        program_options(options, solver_name), treedef, signature)
+                        program_options(options, solver_name), treedef,
+                        program_cache.signature(arrays))
     count = batch.size  # the padding's rows are dropped
     alpha, delta_theta, used, t_final, y_final, termination, result, steps, rejected = (
         np.asarray(x) for x in run(*arrays))

@@ -273,29 +273,24 @@ def _connect(address: str):
 
 
 def make_runner(workers: int | None = None, scheduler: str | None = None,
-                cluster_workers: int | None = None, client=None):
+                cluster_workers: int | None = None, client=None, chunks: int | None = None):
     """The runner for the options of ``iadsim sweep``.
 
     ``client`` (a ``distributed.Client``) or ``scheduler`` (an address) or
     ``cluster_workers`` (a local dask cluster of that many processes) select dask;
-    otherwise ``workers`` local processes (default: one per core), serial for 1.
+    otherwise ``workers`` local processes (default: one per core), serial for 1.  Given the
+    number of ``chunks`` to compute: this process for one; by default (no ``workers``)
+    threads of this process for up to one chunk per core (:class:`ThreadRunner`: a warm
+    64-case free-flight sweep, 2 chunks, took 10.0-11.1 s in one thread and 7.6-8.0 s in
+    two).
     """
     if client is not None or scheduler is not None or cluster_workers is not None:
         return DaskRunner(address=scheduler, workers=cluster_workers, client=client)
-    workers = default_workers() if workers is None else workers
-    if workers < 1:
+    if workers is not None and workers < 1:
         raise InputError("workers", "be >= 1", workers)
-    return SerialRunner() if workers == 1 else ProcessRunner(workers)
-
-
-def local_runner(workers: int | None, chunks: int):
-    """The runner of ``chunks`` chunks on this machine: this process for one chunk;
-    ``workers`` processes when given (1: this process); by default threads of this process
-    for up to one chunk per core (:class:`ThreadRunner`: a warm 64-case free-flight sweep,
-    2 chunks, took 10.0-11.1 s in one thread and 7.6-8.0 s in two), one process per core
-    beyond."""
-    if chunks <= 1:
+    if chunks is not None and chunks <= 1:
         return SerialRunner()
-    if workers is None and chunks <= default_workers():
+    if workers is None and chunks is not None and chunks <= default_workers():
         return ThreadRunner(chunks)
-    return make_runner(workers)
+    workers = default_workers() if workers is None else workers
+    return SerialRunner() if workers == 1 else ProcessRunner(workers)

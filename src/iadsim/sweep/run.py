@@ -30,7 +30,7 @@ import numpy as np
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep import history
-from iadsim.sweep.distributed import local_runner, make_runner
+from iadsim.sweep.distributed import make_runner
 from iadsim.sweep.spec import SweepSpec
 from iadsim.sweep.store import Chunk, ChunkStore, default_directory
 
@@ -104,11 +104,10 @@ def run_sweep(spec: SweepSpec, output: Path | str | None = None, *,
     store_directory
         Where chunks go (None and no ``output``: nothing is stored, nothing resumes).
     workers, scheduler, cluster_workers, client
-        Where chunks run: local processes (``workers``; by default threads of this process
-        for up to one chunk per core, else one process per core:
-        :func:`iadsim.sweep.distributed.local_runner`), a dask scheduler address, a local
-        dask cluster of N workers, or an existing ``distributed.Client``
-        (:func:`iadsim.sweep.distributed.make_runner`).
+        Where chunks run (:func:`iadsim.sweep.distributed.make_runner`): local processes
+        (``workers``; by default threads of this process for up to one chunk per core, else
+        one process per core), a dask scheduler address, a local dask cluster of N
+        workers, or an existing ``distributed.Client``.
     runner
         An open runner to use instead (not closed here): several sweeps in one pool keep
         the programs its workers compiled (``iadsim reproduce``).
@@ -151,9 +150,8 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
     if missing:
         own = runner is None
         if own:
-            runner = (local_runner(workers, len(missing))
-                      if client is None and scheduler is None and cluster_workers is None
-                      else make_runner(workers, scheduler, cluster_workers, client))
+            runner = make_runner(workers, scheduler, cluster_workers, client,
+                                 chunks=len(missing))
         runner_name = runner.name
         try:
             computed = _compute(spec, missing, radius, runner, store, results,
