@@ -7,8 +7,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from scipy.linalg import expm
+from scipy.linalg import expm, lu_factor
 
+from iadsim.backends.jax_linalg import lu_factor_unrolled, lu_solve_unrolled
 from iadsim.backends.rodas4 import Rodas4
 
 #: Logistic growth y' = y (1 - y), y(0) = 0.1: smooth, nonlinear, autonomous (Rodas4 here
@@ -68,3 +69,35 @@ def test_fixed_steps_far_beyond_the_stiff_eigenvalue_stay_stable(dt, tolerance):
     exact = expm(STIFF * 1.0) @ STIFF_Y0
     y1, _ = _stiff_fixed(dt)
     assert np.allclose(np.asarray(y1), exact, rtol=0.0, atol=tolerance), (np.asarray(y1), exact)
+
+
+# ----------------------------------------------------------------------------- its LU
+
+
+def _permutation_from_pivots(pivots, size):
+    """LAPACK's getrf pivots (row i swapped with pivots[i], in turn) as a row order."""
+    rows = np.arange(size)
+    for i, p in enumerate(pivots):
+        rows[[i, p]] = rows[[p, i]]
+    return rows
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_unrolled_lu_is_lapacks_factorisation_under_vmap(seed):
+    """A batch of W = I / (h gamma) - J matrices, one with a zero leading entry (pivoting
+    required): the same pivots and factors as LAPACK's getrf, and solutions of residual
+    at rounding level."""
+    rng = np.random.default_rng(seed)
+    size = 8
+    diagonal = np.eye(size) * rng.uniform(0.1, 10.0, (16, 1, 1))
+    matrices = diagonal - 50.0 * rng.normal(size=(16, size, size))
+    matrices[0, 0, 0] = 0.0
+    rhs = rng.normal(size=(16, size))
+    lu, rows = jax.vmap(lu_factor_unrolled)(jnp.asarray(matrices))
+    x = jax.vmap(lambda f0, f1, b: lu_solve_unrolled((f0, f1), b))(lu, rows, jnp.asarray(rhs))
+    for m, a in enumerate(matrices):
+        reference, pivots = lu_factor(a)
+        assert np.array_equal(np.asarray(rows[m]), _permutation_from_pivots(pivots, size))
+        assert np.allclose(np.asarray(lu[m]), reference, rtol=1e-12, atol=1e-12 * np.abs(a).max())
+        residual = a @ np.asarray(x[m]) - rhs[m]
+        assert np.max(np.abs(residual)) < 1e-12 * np.abs(a).max() * np.abs(np.asarray(x[m])).max()

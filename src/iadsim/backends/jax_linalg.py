@@ -1,5 +1,6 @@
 """The backend's arrays: the package's dataclasses as JAX pytrees, and the array namespace
-the physics is called with (``jax.numpy`` plus an unrolled solve for small SPD systems).
+the physics is called with (``jax.numpy`` plus an unrolled solve for small SPD systems), and
+the unrolled LU factorisation the Rosenbrock solver's linear systems use.
 
 The frozen dataclasses the equations are made of (vehicle, bodies, interface, aerodynamic
 models, atmospheres) are registered here -- not in the core package, which stays
@@ -125,3 +126,50 @@ def solve_spd_unrolled(matrix, rhs):
 
 #: The array namespace the backend passes to the physics.
 XP = _JaxNamespace()
+
+
+# ----------------------------------------------------------------------------- LU
+
+
+def lu_factor_unrolled(matrix):
+    """LU factorisation with partial pivoting of one small square matrix (n, n), unrolled.
+
+    ``jax.scipy.linalg.lu_factor`` is a LAPACK call per matrix under ``vmap`` on CPU, and
+    its ``lu_solve`` a triangular solve per right-hand side.  For the 8 x 8 systems of a
+    Rodas4 step (one factorisation, six solves) on a batch of 64 they took 210 us, this
+    loop, which XLA fuses across the batch, 48 us; a stiff free-flight chunk's integration
+    ~20 % less time (docs/sweeps.md).
+
+    Returns
+    -------
+    (lu, rows)
+        L (unit diagonal, below) and U (on and above the diagonal) in one matrix, and the
+        row of ``matrix`` each row of ``L @ U`` is: ``matrix[rows] == L @ U``.  The pivot is
+        the first largest |entry| of the column, as LAPACK's ``getrf`` picks it.
+    """
+    size = matrix.shape[-1]
+    index = jnp.arange(size)
+    lu, rows = matrix, index
+    for k in range(size - 1):
+        pivot = k + jnp.argmax(jnp.abs(lu[k:, k]))
+        swap = jnp.where(index == k, pivot, jnp.where(index == pivot, k, index))
+        lu, rows = lu[swap], rows[swap]
+        below = lu[k + 1:, k] / lu[k, k]
+        lu = lu.at[k + 1:, k].set(below)
+        lu = lu.at[k + 1:, k + 1:].add(-below[:, None] * lu[k, k + 1:][None, :])
+    return lu, rows
+
+
+def lu_solve_unrolled(factors, rhs):
+    """Solve ``matrix @ x = rhs`` (rhs (n,)) with ``factors = lu_factor_unrolled(matrix)``."""
+    lu, rows = factors
+    size = lu.shape[-1]
+    b = rhs[rows]
+    y = []
+    for i in range(size):
+        y.append(b[i] - sum((lu[i, j] * y[j] for j in range(i)), jnp.zeros_like(b[i])))
+    x = [None] * size
+    for i in reversed(range(size)):
+        acc = sum((lu[i, j] * x[j] for j in range(i + 1, size)), jnp.zeros_like(y[i]))
+        x[i] = (y[i] - acc) / lu[i, i]
+    return jnp.stack(x)

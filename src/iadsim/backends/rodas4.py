@@ -17,6 +17,8 @@ import diffrax
 import jax
 import jax.numpy as jnp
 
+from iadsim.backends.jax_linalg import lu_factor_unrolled, lu_solve_unrolled
+
 # RODAS4 of Hairer & Wanner, Solving ODEs II (2nd ed., 1996), sec. IV.7 and their code
 # rodas.f (METH = 1), in the transformed form of that code: with W = I / (h gamma) - J,
 #   W u_i = f(y0 + sum_j A_ij u_j) + sum_j (C_ij / h) u_j,   y1 = y0 + sum_j M_j u_j.
@@ -72,7 +74,7 @@ class Rodas4(diffrax.AbstractAdaptiveSolver):
         f0 = field(y0)
         jacobian = jax.jacfwd(field)(y0)
         w = jnp.eye(y0.shape[0], dtype=y0.dtype) / (h * _RODAS4_GAMMA) - jacobian
-        factors = jax.scipy.linalg.lu_factor(w)
+        factors = lu_factor_unrolled(w)
         stages = []
         for i in range(6):
             if i == 0:
@@ -81,7 +83,7 @@ class Rodas4(diffrax.AbstractAdaptiveSolver):
                 value = field(y0 + sum(a * u for a, u in zip(_RODAS4_A[i], stages, strict=True)))
                 value = value + sum((c / h) * u for c, u in zip(_RODAS4_C[i], stages,
                                                                strict=True))
-            stages.append(jax.scipy.linalg.lu_solve(factors, value))
+            stages.append(lu_solve_unrolled(factors, value))
         y1 = y0 + sum(m * u for m, u in zip(_RODAS4_A[5], stages[:5], strict=True)) + stages[5]
         y_error = stages[5]
         f1 = field(y1)
