@@ -14,7 +14,9 @@ from iadsim import config, nondim, paths, presets
 from iadsim.errors import InputError
 from iadsim.sweep import cases as sweep_cases
 from iadsim.sweep import spec as sweep_spec
+from iadsim.sweep.run import dispatch_order
 from iadsim.sweep.spec import Axis, SweepSpec
+from iadsim.sweep.store import Chunk
 
 KAPPA, ETA = "interface.kappa_hat", "interface.eta_hat"
 
@@ -419,3 +421,15 @@ def test_few_chunks_run_in_this_process_unless_workers_are_asked_for(monkeypatch
     assert chosen(None, 2) == ("threads", 2)  # up to one chunk per core: threads here
     assert chosen(None, 3) == ("processes", 2)  # beyond: one process per core
     assert chosen(2, 2) == ("processes", 2) and chosen(1, 5) == ("serial", 1)
+
+
+def test_each_solvers_first_chunk_is_handed_out_first_and_no_chunk_is_lost():
+    """On an empty program cache two workers compile the two solvers' programs at once
+    (iadsim.sweep.run.dispatch_order); every chunk is still computed once, and the plan's
+    order is kept within each group."""
+    plan = [Chunk(0, "rodas4", (5, 6)), Chunk(1, "rodas4", (7,)), Chunk(2, "rodas4", (8,)),
+            Chunk(3, "tsit5", (0, 1)), Chunk(4, "tsit5", (2,))]
+    assert [c.index for c in dispatch_order(plan)] == [0, 3, 1, 2, 4]
+    resumed = [c for c in plan if c.index not in (0, 3)]
+    assert [c.index for c in dispatch_order(resumed)] == [1, 4, 2]
+    assert dispatch_order(plan[3:]) == plan[3:]

@@ -188,7 +188,7 @@ def _compute(spec, missing, radius, runner, store, results, report) -> int:
     spec_json = spec.to_json()
     compute_chunk = _compute_side().compute_chunk
     submitted, chunk_of = [], {}
-    for chunk in missing:
+    for chunk in dispatch_order(missing):
         handle = runner.submit(compute_chunk, spec_json, chunk.to_dict(),
                                radius[list(chunk.cases)])
         submitted.append(handle)  # keeps the handles alive: their ids are the keys
@@ -204,6 +204,24 @@ def _compute(spec, missing, radius, runner, store, results, report) -> int:
         if report:
             report(computed)
     return computed
+
+
+def dispatch_order(chunks) -> list:
+    """The chunks in the order the runner gets them: the first chunk of each solver, then
+    the others in plan order.
+
+    On an empty program cache, the first worker to meet a solver compiles its program and
+    the others wait for it (:mod:`iadsim.backends.program_cache`'s lock).  In plan order
+    (the stiff solver's chunks first) two workers would both start on Rodas4, one compiling
+    while the other waits, and then do the same for Tsit5; with one chunk of each solver
+    first they compile the two programs at once.  The order of computing does not change a
+    result: a chunk's cases and its index are the plan's.
+    """
+    seen, first, rest = set(), [], []
+    for chunk in chunks:
+        (rest if chunk.solver in seen else first).append(chunk)
+        seen.add(chunk.solver)
+    return first + rest
 
 
 def _assemble(spec, chunks, store, results):
