@@ -26,13 +26,13 @@ def from_state(y, xp=np):
 
 
 def to_state(z, y_ref, rigid: bool, xp=np):
-    """The full state of coordinates ``z`` (downrange kept at the reference ``y_ref``); a
-    locked hinge (``rigid``) ignores the hinge coordinates."""
+    """The full state of coordinates ``z`` (7, or (7, k): k points at once), downrange kept
+    at the reference ``y_ref``; a locked hinge (``rigid``) ignores the hinge coordinates."""
     speed, alpha, q_rate, q_iad, delta_theta, theta, altitude = (z[i] for i in range(7))
     if rigid:
         q_iad, delta_theta = q_rate, 0.0 * q_rate
     return xp.stack([speed * xp.cos(alpha), speed * xp.sin(alpha), q_rate, q_iad, theta,
-                     theta - delta_theta, altitude, y_ref[7]])
+                     theta - delta_theta, altitude, y_ref[7] + 0.0 * speed])
 
 
 def rates(y, dydt, xp=np):

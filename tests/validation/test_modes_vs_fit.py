@@ -3,11 +3,12 @@ Jacobian against independent references (jax, the vacuum relative mode, free fli
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from iadsim import nondim, presets, simulate
+from iadsim import config, nondim, presets, simulate
 from iadsim.analysis.fit import fit_decay, is_oscillatory
 from iadsim.analysis.modes import (
     B_ABSOLUTE_TOLERANCE_PER_S,
@@ -257,3 +258,31 @@ def test_fig6_grid_fit_agrees_with_eigenvalues(kappa_hat):
         modes = linear_modes(scenario.vehicle, scenario.environment, scenario.case)
         comparison = compare_fit(fit, modes)
         assert comparison.agree, (kappa_hat, eta_hat, comparison.reason)
+
+
+def _example_run(name):
+    return config.load(Path(__file__).parents[2] / "examples" / name)
+
+
+@pytest.mark.parametrize("scenario", [
+    presets.paper_scenario("constant-velocity", 3.0, 2.0),
+    presets.paper_scenario("constant-velocity", 3.0, 2.0, rigid=True),
+    presets.paper_scenario("free-flight", 3.0, 2.0),
+    presets.paper_scenario("free-flight", 3.0, 2.0, "unstable", gravity=False),
+    _example_run("mars-newtonian.toml"),  # Newtonian geometry, exponential atmosphere
+    _example_run("earth-hiad.toml"),  # US Standard Atmosphere 1976
+], ids=["cv", "cv-rigid", "ff", "ff-no-gravity", "mars-newtonian", "earth-hiad"])
+def test_the_jacobians_points_in_one_call_are_each_points_equations_bit_for_bit(scenario):
+    """linearise evaluates all its difference points in one call (a batch of states along
+    the last axis); each column must be that state's own evaluation, to the last bit, for
+    its Jacobian to be the one of the point-by-point differences."""
+    eom = equations_for(scenario.vehicle, scenario.environment, scenario.case)
+    trim = trim_state(scenario.environment, scenario.case)
+    rng = np.random.default_rng(7)
+    scale = np.array([1.0, 1.0, 0.1, 0.1, 0.05, 0.05, 100.0, 1.0])
+    states = trim[:, None] * (1.0 + 1e-3 * rng.normal(size=(8, 15))) + \
+        scale[:, None] * rng.normal(size=(8, 15)) * 1e-2
+    together = eom(0.0, states)
+    assert together.shape == (8, 15)
+    for k in range(states.shape[1]):
+        assert np.array_equal(together[:, k], eom(0.0, states[:, k])), k
