@@ -10,8 +10,11 @@ import numpy as np
 import pytest
 
 from iadsim.cli import main
+from iadsim.reproduce import maps
 from iadsim.reproduce.claims import VERDICTS
 from iadsim.sweep import dataset as sweep_dataset
+from iadsim.sweep import run_sweep
+from iadsim.sweep.distributed import SerialRunner
 
 #: How judge() words the reason of each verdict.
 REASON_START = {"reproduced": "holds: ", "not reproduced": "fails: ",
@@ -85,6 +88,17 @@ def test_rerun_reuses_finished_sweeps(quick_run, capsys):
     assert before and before == after  # no chunk recomputed
     # nor a paper figure redrawn: each PNG holds the digest of the data it shows
     assert len(drawn) == 11 and drawn == {p: p.stat().st_mtime_ns for p in drawn}
+
+
+@pytest.mark.parametrize("name", ["fig06_constant_velocity", "gravity_off_free_flight_neutral"])
+def test_maps_run_two_at_a_time_equal_each_map_run_alone(reproduced, name):
+    """The reproduction runs two maps at once in threads sharing one pool
+    (iadsim.reproduce.maps.MAPS_IN_FLIGHT); each map must be the one a sweep of its spec
+    computes alone, in this process, every variable bit for bit."""
+    alone, _ = run_sweep(maps.sweep_spec(name, maps.QUICK), runner=SerialRunner())
+    together = sweep_dataset.read(reproduced / "data" / f"{name}.nc")
+    for variable in together.data_vars:
+        assert alone[variable].equals(together[variable]), variable
 
 
 #: The report's interactive maps: explorer id -> sweep.

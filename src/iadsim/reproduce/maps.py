@@ -1,6 +1,7 @@
 """The stability maps of the reproduction (Figs 6, 7a-c and the gravity comparison), computed
 with :func:`iadsim.sweep.run_sweep` into resumable stores under DIR/data."""
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,7 +15,7 @@ from iadsim.reproduce import figures
 from iadsim.reproduce.claims import Maps
 from iadsim.reproduce.report import Section
 from iadsim.sweep import Axis, SweepSpec, run_sweep
-from iadsim.sweep.distributed import ThreadRunner, default_workers, make_runner
+from iadsim.sweep.distributed import SerialRunner, ThreadRunner, default_workers, make_runner
 
 #: The paper's map ranges (Figs 6-7): kappa_hat 1e-3 ... 1e3, eta_hat 0.05 ... 5.
 KAPPA_HAT_RANGE = (1e-3, 1e3)
@@ -55,6 +56,13 @@ def sweep_spec(name: str, grid: Grid, solver=None):
     return SweepSpec.of_preset(case, fixed, axes=axes, solver=solver)
 
 
+#: Maps in flight at once on a pool: while one map's last chunks run, the next map is
+#: planned (its spectral radii: a Jacobian program to compile on the first map of a case)
+#: and its chunks queue behind them, and a finished map is assembled and written while the
+#: workers go on with the next.
+MAPS_IN_FLIGHT = 2
+
+
 def compute(root: Path, grid: Grid, show_progress: bool = True,
             workers: int | None = None, solver=None, threads: bool = False) -> dict:
     """Run (or resume) every sweep; returns name -> (dataset, summary).
@@ -63,26 +71,43 @@ def compute(root: Path, grid: Grid, show_progress: bool = True,
     1: this process), so each worker traces and compiles each program once for the whole
     reproduction, not once per map; with ``threads`` (and no ``workers``) in one thread of
     this process per core instead, which saves the workers' start and their loads of every
-    program (the quick grid, warm: 31.4-33.9 s against 37.9-40.6 s in one thread).
-    ``solver`` overrides the sweeps' :class:`iadsim.backends.BackendOptions`."""
-    out = {}
+    program (the quick grid, warm: 31.4-33.9 s against 37.9-40.6 s in one thread).  On a
+    pool, :data:`MAPS_IN_FLIGHT` maps are run at once (a thread of this process each), so
+    the workers never wait for a map to be planned or written; in this process (``workers``
+    1) one after the other.  ``solver`` overrides the sweeps'
+    :class:`iadsim.backends.BackendOptions`."""
     runner = (ThreadRunner(default_workers()) if threads and workers is None else
               make_runner(workers))
-    try:
-        for name in SWEEPS:
-            spec = sweep_spec(name, grid, solver)
-            with tqdm(total=spec.size, desc=name, unit="case", disable=not show_progress,
-                      leave=True) as bar:
-                def progress(done, total, bar=bar):
-                    bar.total = total
-                    bar.n = done
-                    bar.refresh()
+    bars = {name: tqdm(total=0, desc=name, unit="case", disable=not show_progress,
+                       leave=True, position=index) for index, name in enumerate(SWEEPS)}
 
-                out[name] = run_sweep(spec, root / "data" / f"{name}.nc", progress=progress,
-                                      runner=runner)
+    def one_map(name):
+        bar = bars[name]
+        bar.reset()  # its clock starts with the map, not with the reproduction
+
+        def progress(done, total):
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+        try:
+            return run_sweep(sweep_spec(name, grid, solver), root / "data" / f"{name}.nc",
+                             progress=progress, runner=runner)
+        finally:
+            bar.close()
+
+    in_flight = 1 if isinstance(runner, SerialRunner) else MAPS_IN_FLIGHT
+    maps_pool = ThreadPoolExecutor(in_flight, thread_name_prefix="iadsim-map")
+    try:
+        futures = {name: maps_pool.submit(one_map, name) for name in SWEEPS}
+        out = {name: future.result() for name, future in futures.items()}
     except BaseException:
+        # The maps not started are dropped, the chunks not started cancelled: a running
+        # map's thread then ends with its next chunk (its finished ones are stored).
+        maps_pool.shutdown(wait=False, cancel_futures=True)
         runner.close(cancel=True)
         raise
+    maps_pool.shutdown()
     runner.close()
     return out
 

@@ -12,6 +12,7 @@ import importlib.metadata
 import json
 import os
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -183,12 +184,19 @@ def _umask() -> int:
     return mask
 
 
+#: One NetCDF file read or written at a time in this process: the netCDF4 library (HDF5) is
+#: not safe to call from two threads at once (two threads of ``iadsim reproduce`` reading
+#: two finished maps at once crashed the process with a segmentation fault).
+NETCDF_LOCK = threading.Lock()
+
+
 def write_netcdf(dataset, path: Path | str) -> Path:
     """Write the dataset to NetCDF-4 (written to a temporary file, then moved in place)."""
     path = Path(path)
     temp = _atomic_path(path)
     try:
-        dataset.to_netcdf(temp, engine="netcdf4")
+        with NETCDF_LOCK:
+            dataset.to_netcdf(temp, engine="netcdf4")
         os.replace(temp, path)
     finally:
         if temp.exists():
@@ -214,5 +222,5 @@ def write_csv(dataset, path: Path | str) -> Path:
 
 def read(path: Path | str):
     """Open a sweep dataset written by :func:`write_netcdf` (loaded into memory)."""
-    with xr.open_dataset(path, engine="netcdf4") as dataset:
+    with NETCDF_LOCK, xr.open_dataset(path, engine="netcdf4") as dataset:
         return dataset.load()
