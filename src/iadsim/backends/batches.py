@@ -102,9 +102,10 @@ def program_size(count: int) -> int:
     return 1 << max(int(count) - 1, 0).bit_length()
 
 
-def padding_rows(count: int) -> np.ndarray:
-    """Row indices of a ``count``-case batch padded to :func:`program_size`."""
-    return np.minimum(np.arange(program_size(count)), count - 1)
+def padding_rows(count: int, at_least: int = 1) -> np.ndarray:
+    """Row indices of a ``count``-case batch padded with its last case to
+    :func:`program_size`, and to at least ``at_least`` rows."""
+    return np.minimum(np.arange(max(program_size(count), at_least)), count - 1)
 
 
 def broadcast_batch(eom: EquationsOfMotion, y0, stop_mach: float | None,

@@ -17,7 +17,7 @@ import numpy as np
 
 from iadsim import modal_coordinates
 from iadsim.backends import program_cache
-from iadsim.backends.batches import Batch, program_size
+from iadsim.backends.batches import Batch, padding_rows
 from iadsim.backends.jax_linalg import XP
 from iadsim.dynamics import EquationsOfMotion
 
@@ -39,16 +39,11 @@ def _eigenvalues(matrices):
 MIN_ROWS = 64
 
 
-def _padding(count: int) -> np.ndarray:
-    """Row indices of ``count`` cases padded with the last one to
-    :func:`~iadsim.backends.batches.program_size` rows, at least :data:`MIN_ROWS`."""
-    return np.minimum(np.arange(max(program_size(count), MIN_ROWS)), count - 1)
-
-
 def _padded_call(function, eom, y, *settings):
-    """``function(eom, y, *settings)`` of ``y.shape[0]`` cases, computed at the rows of
-    :func:`_padding` by the program of :func:`_program`."""
-    rows = _padding(y.shape[0])
+    """``function(eom, y, *settings)`` of ``y.shape[0]`` cases, computed by the program of
+    :func:`_program` for :func:`~iadsim.backends.batches.padding_rows`, at least
+    :data:`MIN_ROWS`."""
+    rows = padding_rows(y.shape[0], MIN_ROWS)
     leaves, treedef = jax.tree_util.tree_flatten(eom)
     arrays = [np.asarray(leaf)[rows] for leaf in leaves] + [np.asarray(y)[rows]]
     return _program(function, treedef, program_cache.signature(arrays), settings)(*arrays)
@@ -69,17 +64,13 @@ def _program(function, treedef, signature: tuple, settings: tuple):
 
 def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:
     """d(dy/dt)/dy (n, 8, 8) by forward-mode AD of the vector field, at states ``y`` (n, 8)
-    (computed for the rows of :func:`_padding`, so few sizes compile)."""
-    return np.asarray(_padded_jacobians(eom, np.asarray(y, dtype=float)))[:len(y)]
-
-
-def _padded_jacobians(eom, y):
-    return _padded_call(_jacobians, eom, y)
+    (padded to at least :data:`MIN_ROWS` rows, so few sizes compile)."""
+    return np.asarray(_padded_call(_jacobians, eom, np.asarray(y, dtype=float)))[:len(y)]
 
 
 def spectral_radius(batch: Batch) -> np.ndarray:
     """Largest |eigenvalue| of the Jacobian at each case's initial state [1/s]."""
-    values = np.asarray(_eigenvalues(_padded_jacobians(batch.eom, batch.y0)))[:batch.size]
+    values = np.asarray(_eigenvalues(_padded_call(_jacobians, batch.eom, batch.y0)))[:batch.size]
     return np.max(np.abs(values), axis=1)
 
 
@@ -109,8 +100,8 @@ def modal_eigenvalues(eom: EquationsOfMotion, y_ref, coordinates) -> np.ndarray:
     (airspeed, angle of attack, pitch rates, hinge angle, common pitch, altitude), reduced
     to ``coordinates`` (the ones that linearisation keeps), by forward-mode AD instead of
     central differences, vmapped over the cases.  At a trim the coordinates do not matter;
-    at a frozen point of a decelerating flight they do, hence the same ones.  Computed for
-    the rows of :func:`_padding`, as :func:`jacobians`.
+    at a frozen point of a decelerating flight they do, hence the same ones.  Padded as
+    :func:`jacobians`.
     """
     keep = tuple(MODAL_COORDINATES.index(name) for name in coordinates)
     rigid = bool(eom.vehicle.rigid)

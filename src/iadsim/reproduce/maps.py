@@ -106,6 +106,8 @@ def compute(root: Path, grid: Grid, show_progress: bool = True,
         # map's thread then ends with its next chunk (its finished ones are stored).
         maps_pool.shutdown(wait=False, cancel_futures=True)
         runner.close(cancel=True)
+        for bar in bars.values():  # (the maps' own close theirs; the others never started)
+            bar.close()
         raise
     maps_pool.shutdown()
     runner.close()
