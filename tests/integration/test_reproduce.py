@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 from iadsim.cli import main
+from iadsim.errors import InputError
+from iadsim.reproduce import reproduce
 from iadsim.reproduce import maps
 from iadsim.reproduce.claims import VERDICTS
 from iadsim.sweep import dataset as sweep_dataset
@@ -163,3 +165,32 @@ def test_failed_sweeps_leave_the_map_claims_undetermined(quick_run, tmp_path, ca
     # the single runs do not use the sweeps' solver: their claims are still decided
     for name in set(claims) - MAP_CLAIMS:
         assert claims[name]["verdict"] != "undetermined", claims[name]
+
+
+@pytest.mark.parametrize("grid,needle", [
+    ("2x40", "--grid: must be N or NKxNE with 3 to 512 points an axis; got '2x40'"),
+    ("600", "--grid: must be N or NKxNE with 3 to 512 points an axis; got '600'"),
+    ("4x4x4", "--grid: must be N or NKxNE with integer point counts; got '4x4x4'"),
+    ("64x", "--grid: must be N or NKxNE with integer point counts; got '64x'"),
+])
+def test_a_bad_grid_is_refused_before_anything_runs(tmp_path, capsys, grid, needle):
+    code = main(["reproduce", "--grid", grid, "--no-progress", "-o", str(tmp_path / "out")])
+    assert code == 2
+    assert needle in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_grid_option_sets_the_points_of_every_map(tmp_path):
+    from iadsim.cli.reproduce_cmd import grid_option
+
+    assert grid_option("64") == maps.Grid(64, 64)
+    assert grid_option("40X20") == maps.Grid(40, 20)
+    for name in maps.SWEEPS:
+        spec = maps.sweep_spec(name, grid_option("7x4"))
+        points = {axis.path: np.asarray(axis.values) for axis in spec.axes}
+        assert points[maps.COLUMNS].size == 7 and points[maps.ROWS].size == 4
+        assert points[maps.COLUMNS][[0, -1]] == pytest.approx(maps.KAPPA_HAT_RANGE)
+        assert points[maps.ROWS][[0, -1]] == pytest.approx(maps.ETA_HAT_RANGE)
+    with pytest.raises(InputError, match="grid: must be left out with quick"):
+        reproduce(tmp_path / "out", quick=True, grid=maps.Grid(8, 8))
+    assert not (tmp_path / "out").exists()

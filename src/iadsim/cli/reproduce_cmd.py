@@ -16,12 +16,34 @@ def register(commands) -> None:
     parser.add_argument("-o", "--output", type=Path, default=Path("out/reproduce"),
                         help="output folder (default out/reproduce)")
     parser.add_argument("--quick", action="store_true", help="coarse maps for a first look")
+    parser.add_argument("--grid", metavar="N | NKxNE",
+                        help="points of each map: N x N, or NK kappa_hat x NE eta_hat "
+                             "(default 32; e.g. 64 for smoother contours, four times "
+                             "the cases)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--solver-option", action="append", default=[], metavar="NAME=VALUE",
                         help="a setting of the map sweeps' batched solver "
                              "(iadsim.backends.BackendOptions), e.g. max_steps=50000 "
                              "(repeatable)")
     parser.set_defaults(handler=run)
+
+
+def grid_option(text: str):
+    """The :class:`iadsim.reproduce.maps.Grid` of ``--grid`` N or NKxNE."""
+    from iadsim.reproduce.maps import MAX_GRID_POINTS, Grid
+
+    parts = text.lower().split("x")
+    try:
+        counts = [int(part) for part in parts]
+    except ValueError:
+        raise InputError("--grid", "be N or NKxNE with integer point counts", text) from None
+    if len(counts) not in (1, 2):
+        raise InputError("--grid", "be N or NKxNE with integer point counts", text)
+    try:
+        return Grid(counts[0], counts[-1])
+    except InputError:
+        raise InputError("--grid", f"be N or NKxNE with 3 to {MAX_GRID_POINTS} points an "
+                         "axis", text) from None
 
 
 def solver_options(items: list[str]):
@@ -50,7 +72,8 @@ def run(args) -> int:
     from iadsim.reproduce.claims import failing
 
     result = reproduce(args.output, quick=args.quick, show_progress=not args.no_progress,
-                       solver=solver_options(args.solver_option))
+                       solver=solver_options(args.solver_option),
+                       grid=None if args.grid is None else grid_option(args.grid))
     held = sum(c.reproduced for c in result.claims)
     print(f"{held} of {len(result.claims)} claims reproduced; wall time "
           f"{result.wall_time_s:.0f} s")

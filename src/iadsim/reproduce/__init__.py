@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from iadsim import __version__
+from iadsim.errors import InputError
 from iadsim.explorer import page as explorer_page
 from iadsim.reproduce import cases, claims, maps, report
 from iadsim.reproduce.design_section import fig6_section
@@ -26,7 +27,7 @@ class Reproduction:
 
 def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
               show_progress: bool = True, solver=None,
-              workers: int | None = None) -> Reproduction:
+              workers: int | None = None, grid: maps.Grid | None = None) -> Reproduction:
     """Regenerate the paper's results into ``root``.
 
     Parameters
@@ -44,11 +45,16 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     workers
         Worker processes of the one pool all maps run in (default: one per core; the quick
         grid: one thread of this process per core, where compilation dominates).
+    grid
+        The maps' points (:class:`iadsim.reproduce.maps.Grid`) instead of ``quick``'s or
+        the full grid, e.g. ``Grid(64, 64)`` for smoother contours (four times the cases).
     """
     started = time.perf_counter()
+    if grid is not None and quick:
+        raise InputError("grid", "be left out with quick (the quick grid is its own)", grid)
+    grid = grid if grid is not None else maps.QUICK if quick else maps.FULL
     root = Path(root)
     (root / "data").mkdir(parents=True, exist_ok=True)
-    grid = maps.QUICK if quick else maps.FULL
     table2 = cases.table2_section()
     with stored_runs(root / "data" / "runs"):  # a rerun reads its single runs back
         validation, validation_table = cases.validation_section(root)
@@ -68,7 +74,7 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     wall = time.perf_counter() - started
     about = report.Section(
         "About this run",
-        [f"iadsim {__version__}; {'quick' if quick else 'full'} grid "
+        [f"iadsim {__version__}; {maps.grid_name(grid)} grid "
          f"({grid.n_kappa} x {grid.n_eta} per map); wall time {wall:.0f} s. Data files are "
          "under data/: the sweeps as NetCDF (with their resumable chunk stores, and a "
          "decimated alpha(t) and Delta theta(t) per cell), the named runs as CSV. In "

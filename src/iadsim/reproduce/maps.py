@@ -8,7 +8,9 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from iadsim import checks
 from iadsim.analysis.fit import PAPER_R2_THRESHOLD
+from iadsim.errors import InputError
 from iadsim.explorer import map_payload
 from iadsim.explorer.page import explorer
 from iadsim.reproduce import figures
@@ -22,14 +24,31 @@ KAPPA_HAT_RANGE = (1e-3, 1e3)
 ETA_HAT_RANGE = (0.05, 5.0)
 
 
+#: Most points a map axis may have (512 x 512 is 262,144 cases a map).
+MAX_GRID_POINTS = 512
+
+
 @dataclass(frozen=True)
 class Grid:
+    """Points of each map along kappa_hat (columns) and eta_hat (rows), at least 3 each."""
+
     n_kappa: int
     n_eta: int
+
+    def __post_init__(self) -> None:
+        for name in ("n_kappa", "n_eta"):
+            value = checks.integer_at_least(f"grid.{name}", getattr(self, name), 3)
+            if value > MAX_GRID_POINTS:
+                raise InputError(f"grid.{name}", f"be at most {MAX_GRID_POINTS}", value)
 
 
 FULL = Grid(32, 32)
 QUICK = Grid(6, 5)
+
+
+def grid_name(grid: Grid) -> str:
+    """'full', 'quick' or 'custom', as the report names a grid."""
+    return {FULL: "full", QUICK: "quick"}.get(grid, "custom")
 
 #: name -> (case preset, configuration values) of each sweep: the paper vehicle's run
 #: configuration, swept over kappa_hat x eta_hat like any other configuration.
