@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import ussa1976
 import xarray as xr
 
 from iadsim import checks, constants
@@ -308,6 +307,8 @@ def us1976() -> TabulatedAtmosphere:
     equations).  Below 86 km the speed of sound is the standard's sqrt(gamma R* T_M / M0);
     above, where the standard gives none, sqrt(gamma p / rho) of the model's own p and rho
     (the two agree below 86 km, where M = M0)."""
+    import ussa1976  # (here: it imports scipy.integrate, ~0.3 s, for this table only)
+
     altitude = np.arange(constants.US1976_MIN_ALTITUDE_M,
                          constants.US1976_MAX_ALTITUDE_M + constants.US1976_STEP_M / 2,
                          constants.US1976_STEP_M)

@@ -7,7 +7,6 @@ failure is reported in the trajectory (status / reason), never as a silent NaN.
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from iadsim import atmosphere, stored_runs
 from iadsim.case import Case, initial_state_vector
@@ -100,6 +99,11 @@ def simulate(vehicle: Vehicle, environment: Environment, case: Case,
 
 def _integrate(vehicle: Vehicle, environment: Environment, case: Case,
                solver: SolverOptions) -> Trajectory:
+    # Imported here: scipy.integrate costs ~0.3 s to import, which every command that never
+    # integrates with SciPy (a rerun of finished sweeps, a report) would pay through
+    # ``import iadsim``.
+    from scipy.integrate import solve_ivp
+
     eom = equations_for(vehicle, environment, case)
     speed_of_sound = float(environment.atmosphere.speed_of_sound(case.initial.altitude_m))
     y0 = initial_state_vector(case.initial, speed_of_sound)

@@ -11,8 +11,7 @@ import pytest
 
 from iadsim.cli import main
 from iadsim.errors import InputError
-from iadsim.reproduce import reproduce
-from iadsim.reproduce import maps
+from iadsim.reproduce import maps, reproduce
 from iadsim.reproduce.claims import VERDICTS
 from iadsim.sweep import dataset as sweep_dataset
 from iadsim.sweep import run_sweep

@@ -13,7 +13,6 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import leastsq
 
 from iadsim import checks
 
@@ -419,6 +418,8 @@ def _least_squares(time, signal, start: list[_Mode], constant: float | None,
     MINPACK's lmder (``scipy.optimize.leastsq``, the routine ``least_squares(method="lm",
     x_scale="jac")`` calls, without that wrapper's per-evaluation copies and checks).
     """
+    from scipy.optimize import leastsq  # (here: ~0.3 s to import, for single fits only)
+
     offset = constant is not None
     kinds, x0 = start_vector(start)
     if offset:
