@@ -4,7 +4,9 @@ Writes figures (PNG), data (NetCDF sweeps and CSV time histories) and ``report.m
 ``report.html`` to DIR.  Sweeps resume from their stores, so a rerun reuses finished maps.
 """
 
+import contextvars
 import json
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +25,35 @@ class Reproduction:
     html: Path
     claims: list
     wall_time_s: float
+
+
+def _started(function):
+    """Start ``function`` in a thread of its own, in this thread's context (the stored-runs
+    folder); returns a callable that waits for it and returns its value or raises its error.
+
+    The reproduction's SciPy runs (the validation, the named runs: ~4.4 s of Python on a
+    fresh folder) go on while the maps are planned and their programs load or compile, where
+    the workers leave a core idle.  A daemon thread: an interrupted reproduction exits
+    without waiting for it (its finished runs are stored, each file written whole)."""
+    outcome = {}
+    context = contextvars.copy_context()
+
+    def target():
+        try:
+            outcome["value"] = context.run(function)
+        except BaseException as error:  # (re-raised by the caller's wait)
+            outcome["error"] = error
+
+    thread = threading.Thread(target=target, name="iadsim-single-runs", daemon=True)
+    thread.start()
+
+    def wait():
+        thread.join()
+        if "error" in outcome:
+            raise outcome["error"]
+        return outcome["value"]
+
+    return wait
 
 
 def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
@@ -57,10 +88,11 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     (root / "data").mkdir(parents=True, exist_ok=True)
     table2 = cases.table2_section()
     with stored_runs(root / "data" / "runs"):  # a rerun reads its single runs back
-        validation, validation_table = cases.validation_section(root)
-        runs = cases.named_runs(root)
+        single_runs = _started(lambda: (*cases.validation_section(root),
+                                        cases.named_runs(root)))
     results = maps.compute(root, grid, show_progress,
                            workers=workers, threads=quick, solver=solver)
+    validation, validation_table, runs = single_runs()
     map_data = maps.as_maps(results)
     map_sections = maps.sections(root, results, map_data)
     verdicts = claims.evaluate(map_data, runs, validation_table)
