@@ -70,6 +70,30 @@ def test_durations_share_one_program_and_integrate_alike():
     assert np.all(short.status == 0) and np.all(long.status == 0)
 
 
+def test_a_run_longer_than_a_window_goes_on_from_the_carried_state(monkeypatch):
+    """Windows of segments, one program call each, take the steps one long loop takes: the
+    same free flight (6 s: 19 segments) in one window of 32 and in two of 16 gives the same
+    bits, with a case stopped by its angle limit in the first window (carried as done) and
+    one flying on through the second."""
+    from iadsim.backends import BackendOptions, segments
+    from iadsim.sweep.chunks import build_batch
+    from iadsim.sweep.spec import Axis, SweepSpec
+
+    spec = SweepSpec.of_preset("free-flight", {"case.duration_s": 6.0,
+                                               "interface.eta_hat": 2.0},
+                               points=(Axis("interface.kappa_hat", (0.001, 3.0)),))
+    batch, _, _ = build_batch(spec, np.arange(spec.size))
+    whole = segments.solve_batch(batch, BackendOptions(), "tsit5")
+    monkeypatch.setattr(segments, "MAX_SEGMENT_CAPACITY", 16)
+    assert segments.segment_capacity(19) == 16
+    windows = segments.solve_batch(batch, BackendOptions(), "tsit5")
+    assert [whole.termination_name(row) for row in range(2)] == ["alpha", "duration"]
+    assert whole.final_time_s[0] < 16 * segments.SEGMENT_POINTS / 200.0 < 6.0
+    for name in ("alpha_deg", "delta_theta_deg", "final_time_s", "final_state", "num_steps",
+                 "num_rejected", "termination", "status"):
+        assert getattr(whole, name).tobytes() == getattr(windows, name).tobytes(), name
+
+
 def test_options_that_do_not_shape_a_program_share_it():
     from iadsim.backends import BackendOptions, segments
 

@@ -75,3 +75,28 @@ def test_the_key_sees_every_field_and_refuses_what_it_cannot_read():
     assert repr(hidden) == repr(shown) and inputs_digest(hidden) != inputs_digest(shown)
     with pytest.raises(TypeError):
         inputs_digest(lambda t: t)
+
+
+def test_single_runs_started_in_a_thread_store_and_read_back_in_the_block(tmp_path,
+                                                                          monkeypatch):
+    """``reproduce`` starts its single runs in a thread (``reproduce._started``) inside the
+    stored-runs block and waits after it has closed: the thread's runs are stored in the
+    block's folder, a second start reads them back without integrating, and an error in the
+    thread is raised by the wait."""
+    from iadsim.reproduce import _started
+
+    with stored_runs(tmp_path / "runs"):
+        wait = _started(lambda: simulate(*short_scenario()))
+    first = wait()
+    assert len(list((tmp_path / "runs").glob("run-*.npz"))) == 1
+
+    def no_integration(*args, **kwargs):
+        raise AssertionError("integrated instead of reading the stored run back")
+
+    monkeypatch.setattr(simulate_module, "_integrate", no_integration)
+    with stored_runs(tmp_path / "runs"):
+        wait = _started(lambda: simulate(*short_scenario()))
+    assert_same(first, wait())
+    wait = _started(lambda: simulate(*short_scenario(kappa_hat=5.0)))  # outside any block
+    with pytest.raises(AssertionError, match="integrated instead"):
+        wait()

@@ -108,16 +108,22 @@ def segment_table(duration_s: float, samples_per_s: float):
 
 #: Fewest segments a program holds (16 x 64 points: 5 s at 200 samples/s).
 MIN_SEGMENT_CAPACITY = 16
+#: Most segments a program holds (64 x 64 points: 20.48 s at 200 samples/s); a longer
+#: table is integrated in windows of this many segments, one call each (see
+#: :func:`solve_batch`).
+MAX_SEGMENT_CAPACITY = 64
 
 
 def segment_capacity(count: int) -> int:
     """The number of segments a program is compiled for: ``count`` rounded up to a power of
-    two, at least :data:`MIN_SEGMENT_CAPACITY`.
+    two, at least :data:`MIN_SEGMENT_CAPACITY` and at most :data:`MAX_SEGMENT_CAPACITY`.
 
     The segment table is an input of the program, not a constant in it, so runs of any
-    duration and output rate whose segments fit share one program.
+    duration and output rate whose segments fit share one program, and so do all runs of
+    more than :data:`MAX_SEGMENT_CAPACITY` segments.
     """
-    return max(MIN_SEGMENT_CAPACITY, 1 << max(int(count) - 1, 0).bit_length())
+    rounded = max(MIN_SEGMENT_CAPACITY, 1 << max(int(count) - 1, 0).bit_length())
+    return min(rounded, MAX_SEGMENT_CAPACITY)
 
 
 def _padded_table(starts, ends, saves, capacity: int):
@@ -229,17 +235,28 @@ def _segment_solve(stop_rules: StopRules, solver_name: str, options: BackendOpti
     return segment
 
 
-def _initial_carry(y0, n_segments: int) -> dict:
-    """The segment loop's state before the first segment (every case active)."""
+#: The segment loop's state carried from one window of segments to the next, in the
+#: programs' argument and result order (see :func:`_initial_carry`).
+CARRIED = ("y", "dt", "done", "t_final", "termination", "result", "steps", "rejected")
+
+
+def _initial_carry(y0) -> tuple:
+    """The :data:`CARRIED` state before the first segment (every case active), on the host."""
     size = y0.shape[0]
-    zeros = jnp.zeros(size, dtype=jnp.int64)
-    return {
-        "index": jnp.asarray(0), "y": y0, "dt": jnp.full(size, FIRST_STEP_S),
-        "done": jnp.zeros(size, dtype=bool), "t_final": jnp.zeros(size),
-        "termination": zeros, "result": zeros, "steps": zeros, "rejected": zeros,
-        "alpha": jnp.full((n_segments, size, SEGMENT_POINTS), jnp.nan),
-        "delta_theta": jnp.full((n_segments, size, SEGMENT_POINTS), jnp.nan),
-    }
+    zeros = np.zeros(size, dtype=np.int64)
+    return (np.asarray(y0, dtype=float), np.full(size, FIRST_STEP_S),
+            np.zeros(size, dtype=bool), np.zeros(size), zeros, zeros, zeros, zeros)
+
+
+def _loop_state(carried, capacity: int) -> dict:
+    """The segment loop's state at the start of a window: the carried state, an index of 0
+    and empty output buffers of ``capacity`` segments."""
+    size = carried[0].shape[0]
+    c = dict(zip(CARRIED, carried, strict=True))
+    c.update(index=jnp.asarray(0),
+             alpha=jnp.full((capacity, size, SEGMENT_POINTS), jnp.nan),
+             delta_theta=jnp.full((capacity, size, SEGMENT_POINTS), jnp.nan))
+    return c
 
 
 def _advance(c: dict, segment_out, t0, t1) -> dict:
@@ -312,7 +329,11 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
     each segment (:func:`_segment_solve`), carrying the state and the step size
     (:func:`_advance`), until every case has stopped or the table's ``n_segments`` are
     done.  The table (:func:`segment_table`, padded to ``capacity`` rows) is an argument,
-    so the duration and the output rate do not shape the program.  Each case's steps
+    so the duration and the output rate do not shape the program; so is the carried state
+    (:data:`CARRIED`), which the program returns: a table longer than ``capacity`` is run
+    window by window, each call going on from the state the last one returned, with the
+    same steps as one long loop (and output buffers of ``capacity`` segments, not of the
+    whole duration: a free flight of 200 s stops by Mach at ~20 s).  Each case's steps
     depend on its own state only; a case's result can still differ in the last bit with
     the other cases of its batch (diffrax evaluates the dense output at a segment end when
     any case of the batch had an event there), so sweeps fix the batch composition from
@@ -321,7 +342,7 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
     batched_segment = jax.vmap(_segment_solve(stop_rules, solver_name, options),
                                in_axes=(0, 0, 0, 0, 0, 0, None, None, None, None))
 
-    def run(eom, y0, stop_mach, alpha_limit, starts, ends, saves, n_segments, control):
+    def run(eom, stop_mach, alpha_limit, starts, ends, saves, n_segments, control, *carried):
         def cond(c):
             return (c["index"] < n_segments) & ~jnp.all(c["done"])
 
@@ -331,9 +352,8 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
                                   t1, saves[c["index"]], control)
             return _advance(c, out, t0, t1)
 
-        c = jax.lax.while_loop(cond, body, _initial_carry(y0, capacity))
-        return (c["alpha"], c["delta_theta"], c["index"], c["t_final"], c["y"],
-                c["termination"], c["result"], c["steps"], c["rejected"])
+        c = jax.lax.while_loop(cond, body, _loop_state(carried, capacity))
+        return (c["alpha"], c["delta_theta"], c["index"], *(c[name] for name in CARRIED))
 
     return jax.jit(run)
 
@@ -342,14 +362,16 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
 def _flat_program(stop_rules, capacity: int, solver_name: str, options: BackendOptions,
                   treedef, signature: tuple):
     """The batch program of :func:`_compiled` as a function of the flat leaves (the EOM's,
-    then the initial states, stop values, segment table and tolerances), exported once per (stop
+    then the stop values, segment table, tolerances and carried state), exported once per (stop
     rules, capacity, solver, options, layout, shapes) for every process
     (:mod:`iadsim.backends.program_cache`)."""
     run = _compiled(stop_rules, capacity, solver_name, options)
 
+    inputs = 7 + len(CARRIED)  # stop values, table, tolerances, then the carried state
+
     def flat(*arrays):
-        eom = jax.tree_util.tree_unflatten(treedef, arrays[:-8])
-        return run(eom, *arrays[-8:])
+        eom = jax.tree_util.tree_unflatten(treedef, arrays[:-inputs])
+        return run(eom, *arrays[-inputs:])
 
     return program_cache.exported("solve-batch", flat, program_cache.specs(signature),
                                   stop_rules, capacity, solver_name, options, str(treedef))
@@ -371,7 +393,9 @@ def _on_grid(saved, used, times, initial) -> np.ndarray:
 
 
 def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> BatchResult:
-    """Integrate every case of ``batch`` with one compiled call of ``solver_name``.
+    """Integrate every case of ``batch`` with one compiled program of ``solver_name``: one
+    call per window of :func:`segment_capacity` segments (one for a run of up to
+    :data:`MAX_SEGMENT_CAPACITY`), until every case has stopped.
 
     The first call for a (stop rules, :func:`segment_capacity`, solver,
     :func:`program_options`, :func:`~iadsim.backends.batches.program_size`) compiles; later
@@ -385,19 +409,30 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
                                                options.samples_per_s)
     capacity = segment_capacity(starts.size)
     leaves, treedef = jax.tree_util.tree_flatten(padded.eom)
-    arrays = [jnp.asarray(a) for a in (
-        *leaves, padded.y0, padded.stop_mach, padded.alpha_limit_rad,
-        *_padded_table(starts, ends, saves, capacity), np.int64(starts.size),
-        tolerances(options))]
-    run = _flat_program(batch.structure.stop_rules, capacity, solver_name,
-                        program_options(options, solver_name), treedef,
-                        program_cache.signature(arrays))
+    fixed = [jnp.asarray(a) for a in (*leaves, padded.stop_mach, padded.alpha_limit_rad)]
+    carried = _initial_carry(padded.y0)
+    run, alpha, delta_theta, used = None, [], [], 0
+    for first in range(0, starts.size, capacity):
+        window = slice(first, first + capacity)
+        arrays = [*fixed, *(jnp.asarray(a) for a in _padded_table(
+            starts[window], ends[window], saves[window], capacity)),
+            jnp.asarray(np.int64(starts[window].size)), jnp.asarray(tolerances(options)),
+            *(jnp.asarray(a) for a in carried)]
+        if run is None:
+            run = _flat_program(batch.structure.stop_rules, capacity, solver_name,
+                                program_options(options, solver_name), treedef,
+                                program_cache.signature(arrays))
+        saved_alpha, saved_delta, count, *carried = (np.asarray(x) for x in run(*arrays))
+        alpha.append(saved_alpha[:int(count)])
+        delta_theta.append(saved_delta[:int(count)])
+        used += int(count)
+        if np.all(carried[CARRIED.index("done")]) or int(count) < starts[window].size:
+            break
     count = batch.size  # the padding's rows are dropped
-    alpha, delta_theta, used, t_final, y_final, termination, result, steps, rejected = (
-        np.asarray(x) for x in run(*arrays))
-    alpha, delta_theta = alpha[:, :count], delta_theta[:, :count]
-    t_final, y_final, termination, result, steps, rejected = (
-        x[:count] for x in (t_final, y_final, termination, result, steps, rejected))
+    alpha = np.concatenate(alpha)[:, :count]
+    delta_theta = np.concatenate(delta_theta)[:, :count]
+    y_final, _, _, t_final, termination, result, steps, rejected = (
+        x[:count] for x in carried)
     alpha = _on_grid(alpha, used, times, np.degrees(np.arctan2(batch.y0[:, 1],
                                                                batch.y0[:, 0])))
     delta_theta = _on_grid(delta_theta, used, times,
