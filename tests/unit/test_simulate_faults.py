@@ -49,11 +49,9 @@ def test_max_steps_fails_with_reason():
 def test_step_size_collapse_is_reported(monkeypatch):
     """The reporting path for a solver that gives up (status -1): partial data kept, the
     solver's reason recorded, status failed."""
-    import sys
+    import scipy.integrate  # (simulate imports solve_ivp from it when it integrates)
 
-    module = sys.modules["iadsim.simulate"]  # the module, not the function it exports
-
-    real = module.solve_ivp
+    real = scipy.integrate.solve_ivp
 
     def collapsing(*args, **kwargs):
         result = real(*args, **kwargs)
@@ -63,7 +61,7 @@ def test_step_size_collapse_is_reported(monkeypatch):
         result.message = "Required step size is less than spacing between numbers."
         return result
 
-    monkeypatch.setattr(module, "solve_ivp", collapsing)
+    monkeypatch.setattr(scipy.integrate, "solve_ivp", collapsing)
     scenario = presets.paper_scenario("constant-velocity", 3.0, 2.0)
     traj = simulate(scenario.vehicle, scenario.environment, scenario.case)
     assert traj.status == "failed" and traj.termination == "solver-failure"

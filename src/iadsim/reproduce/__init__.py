@@ -32,9 +32,10 @@ def _started(function):
     folder); returns a callable that waits for it and returns its value or raises its error.
 
     The reproduction's SciPy runs (the validation, the named runs: ~4.4 s of Python on a
-    fresh folder) go on while the maps are planned and their programs load or compile, where
-    the workers leave a core idle.  A daemon thread: an interrupted reproduction exits
-    without waiting for it (its finished runs are stored, each file written whole)."""
+    fresh folder, and their figures) go on while the maps are planned and their programs
+    load or compile, where the workers leave a core idle.  A daemon thread: an interrupted
+    reproduction exits without waiting for it (its finished runs are stored, each file
+    written whole)."""
     outcome = {}
     context = contextvars.copy_context()
 
@@ -54,6 +55,16 @@ def _started(function):
         return outcome["value"]
 
     return wait
+
+
+def _single_run_sections(root: Path) -> tuple:
+    """(validation section, validation table, named runs, their time-history and moment
+    sections): everything the SciPy runs give, figures drawn (no other thread draws until
+    the maps are computed)."""
+    validation, table = cases.validation_section(root)
+    runs = cases.named_runs(root)
+    return (validation, table, runs, cases.time_history_section(root, runs),
+            cases.moment_section(root, runs))
 
 
 def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
@@ -88,11 +99,10 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     (root / "data").mkdir(parents=True, exist_ok=True)
     table2 = cases.table2_section()
     with stored_runs(root / "data" / "runs"):  # a rerun reads its single runs back
-        single_runs = _started(lambda: (*cases.validation_section(root),
-                                        cases.named_runs(root)))
+        single_runs = _started(lambda: _single_run_sections(root))
     results = maps.compute(root, grid, show_progress,
                            workers=workers, threads=quick, solver=solver)
-    validation, validation_table, runs = single_runs()
+    validation, validation_table, runs, time_histories, moments = single_runs()
     map_data = maps.as_maps(results)
     map_sections = maps.sections(root, results, map_data)
     verdicts = claims.evaluate(map_data, runs, validation_table)
@@ -114,7 +124,7 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
          "its time history, switch the colour between fitted B, linearised B and regime, "
          "zoom and pan; the static PNG figures follow each map, folded."])
     sections = [about, claim_section, table2, validation, *map_sections[:2],
-                cases.time_history_section(root, runs), cases.moment_section(root, runs),
+                time_histories, moments,
                 map_sections[2], fig6_section(root, map_data)]
     markdown, page = report.write(root, "iadsim: reproduction of the aeroshell-IAD paper",
                                   sections, explorer_page.scripts(maps.payloads(results)))
