@@ -67,6 +67,28 @@ def _single_run_sections(root: Path) -> tuple:
             cases.moment_section(root, runs))
 
 
+def _claims_section(verdicts) -> report.Section:
+    return report.Section(
+        "Claims of the paper",
+        ["Each qualitative statement of the abstract, results and conclusions, the evidence "
+         "measured here, and its verdict: reproduced, not reproduced, or undetermined (too "
+         "few valid cells, or failed cells that decide it). Rules and thresholds in "
+         "iadsim/reproduce/claims.py.", claims.summary(verdicts)],
+        [(["claim", "where", "evidence", "verdict", "why"], [c.row() for c in verdicts])])
+
+
+def _about_section(grid: maps.Grid, wall_s: float) -> report.Section:
+    return report.Section(
+        "About this run",
+        [f"iadsim {__version__}; {maps.grid_name(grid)} grid "
+         f"({grid.n_kappa} x {grid.n_eta} per map); wall time {wall_s:.0f} s. Data files are "
+         "under data/: the sweeps as NetCDF (with their resumable chunk stores, and a "
+         "decimated alpha(t) and Delta theta(t) per cell), the named runs as CSV. In "
+         "report.html every map is interactive: hover a cell for its values, click it for "
+         "its time history, switch the colour between fitted B, linearised B and regime, "
+         "zoom and pan; the static PNG figures follow each map, folded."])
+
+
 def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
               show_progress: bool = True, solver=None,
               workers: int | None = None, grid: maps.Grid | None = None) -> Reproduction:
@@ -106,26 +128,10 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     map_data = maps.as_maps(results)
     map_sections = maps.sections(root, results, map_data)
     verdicts = claims.evaluate(map_data, runs, validation_table)
-    claim_section = report.Section(
-        "Claims of the paper",
-        ["Each qualitative statement of the abstract, results and conclusions, the evidence "
-         "measured here, and its verdict: reproduced, not reproduced, or undetermined (too "
-         "few valid cells, or failed cells that decide it). Rules and thresholds in "
-         "iadsim/reproduce/claims.py.", claims.summary(verdicts)],
-        [(["claim", "where", "evidence", "verdict", "why"], [c.row() for c in verdicts])])
     wall = time.perf_counter() - started
-    about = report.Section(
-        "About this run",
-        [f"iadsim {__version__}; {maps.grid_name(grid)} grid "
-         f"({grid.n_kappa} x {grid.n_eta} per map); wall time {wall:.0f} s. Data files are "
-         "under data/: the sweeps as NetCDF (with their resumable chunk stores, and a "
-         "decimated alpha(t) and Delta theta(t) per cell), the named runs as CSV. In "
-         "report.html every map is interactive: hover a cell for its values, click it for "
-         "its time history, switch the colour between fitted B, linearised B and regime, "
-         "zoom and pan; the static PNG figures follow each map, folded."])
-    sections = [about, claim_section, table2, validation, *map_sections[:2],
-                time_histories, moments,
-                map_sections[2], fig6_section(root, map_data)]
+    sections = [_about_section(grid, wall), _claims_section(verdicts), table2, validation,
+                *map_sections[:2], time_histories, moments, map_sections[2],
+                fig6_section(root, map_data)]
     markdown, page = report.write(root, "iadsim: reproduction of the aeroshell-IAD paper",
                                   sections, explorer_page.scripts(maps.payloads(results)))
     (root / "data" / "claims.json").write_text(json.dumps(
