@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 SCRIPT = """
 import sys
@@ -70,11 +71,12 @@ def test_durations_share_one_program_and_integrate_alike():
     assert np.all(short.status == 0) and np.all(long.status == 0)
 
 
-def test_a_run_longer_than_a_window_goes_on_from_the_carried_state(monkeypatch):
+@pytest.mark.parametrize("capacity", [16, 4])
+def test_a_run_longer_than_a_window_goes_on_from_the_carried_state(monkeypatch, capacity):
     """Windows of segments, one program call each, take the steps one long loop takes: the
-    same free flight (6 s: 19 segments) in one window of 32 and in two of 16 gives the same
-    bits, with a case stopped by its angle limit in the first window (carried as done) and
-    one flying on through the second."""
+    same free flight (6 s: 19 segments of 0.32 s) in one window of 32 and in windows of 16
+    (two) or 4 (five) gives the same bits, with a case stopped by its angle limit (carried
+    as done through the windows after its own) and one flying on to the end."""
     from iadsim.backends import BackendOptions, segments
     from iadsim.sweep.chunks import build_batch
     from iadsim.sweep.spec import Axis, SweepSpec
@@ -84,11 +86,12 @@ def test_a_run_longer_than_a_window_goes_on_from_the_carried_state(monkeypatch):
                                points=(Axis("interface.kappa_hat", (0.001, 3.0)),))
     batch, _, _ = build_batch(spec, np.arange(spec.size))
     whole = segments.solve_batch(batch, BackendOptions(), "tsit5")
-    monkeypatch.setattr(segments, "MAX_SEGMENT_CAPACITY", 16)
-    assert segments.segment_capacity(19) == 16
+    monkeypatch.setattr(segments, "MAX_SEGMENT_CAPACITY", capacity)
+    assert segments.segment_capacity(19) == capacity
     windows = segments.solve_batch(batch, BackendOptions(), "tsit5")
     assert [whole.termination_name(row) for row in range(2)] == ["alpha", "duration"]
-    assert whole.final_time_s[0] < 16 * segments.SEGMENT_POINTS / 200.0 < 6.0
+    last_window_s = (18 // capacity) * capacity * segments.SEGMENT_POINTS / 200.0
+    assert whole.final_time_s[0] < last_window_s  # (stopped before the last window)
     for name in ("alpha_deg", "delta_theta_deg", "final_time_s", "final_state", "num_steps",
                  "num_rejected", "termination", "status"):
         assert getattr(whole, name).tobytes() == getattr(windows, name).tobytes(), name

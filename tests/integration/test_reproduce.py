@@ -179,11 +179,21 @@ def test_a_bad_grid_is_refused_before_anything_runs(tmp_path, capsys, grid, need
     assert not (tmp_path / "out").exists()
 
 
+def test_a_grid_with_quick_is_refused_naming_both(tmp_path, capsys):
+    code = main(["reproduce", "--quick", "--grid", "8", "--no-progress",
+                 "-o", str(tmp_path / "out")])
+    assert code == 2
+    assert ("--grid: must be left out with --quick (the quick grid is 6 x 5); got '8'"
+            in capsys.readouterr().err)
+    assert not (tmp_path / "out").exists()
+
+
 def test_the_grid_option_sets_the_points_of_every_map(tmp_path):
     from iadsim.cli.reproduce_cmd import grid_option
 
     assert grid_option("64") == maps.Grid(64, 64)
     assert grid_option("40X20") == maps.Grid(40, 20)
+    assert maps.Grid(np.int64(7), 4) == maps.Grid(7, 4)
     for name in maps.SWEEPS:
         spec = maps.sweep_spec(name, grid_option("7x4"))
         points = {axis.path: np.asarray(axis.values) for axis in spec.axes}

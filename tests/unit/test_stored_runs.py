@@ -79,15 +79,21 @@ def test_the_key_sees_every_field_and_refuses_what_it_cannot_read():
 
 def test_single_runs_started_in_a_thread_store_and_read_back_in_the_block(tmp_path,
                                                                           monkeypatch):
-    """``reproduce`` starts its single runs in a thread (``reproduce._started``) inside the
+    """``reproduce`` starts its single runs in a thread (``reproduce._Started``) inside the
     stored-runs block and waits after it has closed: the thread's runs are stored in the
     block's folder, a second start reads them back without integrating, and an error in the
-    thread is raised by the wait."""
-    from iadsim.reproduce import _started
+    thread is raised by ``result``."""
+    import threading
+
+    from iadsim.reproduce import _Started
+
+    def in_another_thread(*inputs):
+        assert threading.current_thread() is not threading.main_thread()
+        return simulate(*inputs)
 
     with stored_runs(tmp_path / "runs"):
-        wait = _started(lambda: simulate(*short_scenario()))
-    first = wait()
+        started = _Started(lambda: in_another_thread(*short_scenario()))
+    first = started.result()
     assert len(list((tmp_path / "runs").glob("run-*.npz"))) == 1
 
     def no_integration(*args, **kwargs):
@@ -95,8 +101,9 @@ def test_single_runs_started_in_a_thread_store_and_read_back_in_the_block(tmp_pa
 
     monkeypatch.setattr(simulate_module, "_integrate", no_integration)
     with stored_runs(tmp_path / "runs"):
-        wait = _started(lambda: simulate(*short_scenario()))
-    assert_same(first, wait())
-    wait = _started(lambda: simulate(*short_scenario(kappa_hat=5.0)))  # outside any block
+        started = _Started(lambda: in_another_thread(*short_scenario()))
+    assert_same(first, started.result())
+    started = _Started(lambda: in_another_thread(*short_scenario(kappa_hat=5.0)))  # no block
+    started.join()  # (joining keeps the error for result())
     with pytest.raises(AssertionError, match="integrated instead"):
-        wait()
+        started.result()

@@ -71,6 +71,9 @@ def run(args) -> int:
     from iadsim.reproduce import reproduce  # imports JAX: see iadsim.cli
     from iadsim.reproduce.claims import failing
 
+    if args.quick and args.grid is not None:
+        raise InputError("--grid", "be left out with --quick (the quick grid is 6 x 5)",
+                         args.grid)
     result = reproduce(args.output, quick=args.quick, show_progress=not args.no_progress,
                        solver=solver_options(args.solver_option),
                        grid=None if args.grid is None else grid_option(args.grid))

@@ -27,34 +27,40 @@ class Reproduction:
     wall_time_s: float
 
 
-def _started(function):
-    """Start ``function`` in a thread of its own, in this thread's context (the stored-runs
-    folder); returns a callable that waits for it and returns its value or raises its error.
+class _Started:
+    """``function`` running in a thread of its own, in the starting thread's context (the
+    stored-runs folder).
 
     The reproduction's SciPy runs (the validation, the named runs: ~4.4 s of Python on a
     fresh folder, and their figures) go on while the maps are planned and their programs
-    load or compile, where the workers leave a core idle.  A daemon thread: an interrupted
-    reproduction exits without waiting for it (its finished runs are stored, each file
-    written whole)."""
-    outcome = {}
-    context = contextvars.copy_context()
+    load or compile, where the workers leave a core idle; an error in them is raised when
+    the maps are done (:meth:`result`).  A daemon thread: an interrupted reproduction exits
+    without waiting for it (its finished runs are stored, each file written whole)."""
 
-    def target():
-        try:
-            outcome["value"] = context.run(function)
-        except BaseException as error:  # (re-raised by the caller's wait)
-            outcome["error"] = error
+    def __init__(self, function) -> None:
+        self._outcome: dict = {}
+        context = contextvars.copy_context()
 
-    thread = threading.Thread(target=target, name="iadsim-single-runs", daemon=True)
-    thread.start()
+        def target():
+            try:
+                self._outcome["value"] = context.run(function)
+            except BaseException as error:  # (raised by result())
+                self._outcome["error"] = error
 
-    def wait():
-        thread.join()
-        if "error" in outcome:
-            raise outcome["error"]
-        return outcome["value"]
+        self._thread = threading.Thread(target=target, name="iadsim-single-runs",
+                                        daemon=True)
+        self._thread.start()
 
-    return wait
+    def join(self) -> None:
+        """Wait for the thread to end (its value or error kept for :meth:`result`)."""
+        self._thread.join()
+
+    def result(self):
+        """The function's value, once it has returned; its error if it raised."""
+        self.join()
+        if "error" in self._outcome:
+            raise self._outcome["error"]
+        return self._outcome["value"]
 
 
 def _single_run_sections(root: Path) -> tuple:
@@ -77,10 +83,10 @@ def _claims_section(verdicts) -> report.Section:
         [(["claim", "where", "evidence", "verdict", "why"], [c.row() for c in verdicts])])
 
 
-def _about_section(grid: maps.Grid, wall_s: float) -> report.Section:
+def _about_section(grid: maps.Grid, grid_name: str, wall_s: float) -> report.Section:
     return report.Section(
         "About this run",
-        [f"iadsim {__version__}; {maps.grid_name(grid)} grid "
+        [f"iadsim {__version__}; {grid_name} grid "
          f"({grid.n_kappa} x {grid.n_eta} per map); wall time {wall_s:.0f} s. Data files are "
          "under data/: the sweeps as NetCDF (with their resumable chunk stores, and a "
          "decimated alpha(t) and Delta theta(t) per cell), the named runs as CSV. In "
@@ -121,15 +127,22 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     (root / "data").mkdir(parents=True, exist_ok=True)
     table2 = cases.table2_section()
     with stored_runs(root / "data" / "runs"):  # a rerun reads its single runs back
-        single_runs = _started(lambda: _single_run_sections(root))
-    results = maps.compute(root, grid, show_progress,
-                           workers=workers, threads=quick, solver=solver)
-    validation, validation_table, runs, time_histories, moments = single_runs()
+        single_runs = _Started(lambda: _single_run_sections(root))
+    try:
+        results = maps.compute(root, grid, show_progress,
+                               workers=workers, threads=quick, solver=solver)
+    except KeyboardInterrupt:
+        raise
+    except BaseException:
+        single_runs.join()  # (nothing of this call still draws or writes when it raises)
+        raise
+    validation, validation_table, runs, time_histories, moments = single_runs.result()
     map_data = maps.as_maps(results)
     map_sections = maps.sections(root, results, map_data)
     verdicts = claims.evaluate(map_data, runs, validation_table)
     wall = time.perf_counter() - started
-    sections = [_about_section(grid, wall), _claims_section(verdicts), table2, validation,
+    name = "quick" if quick else "full" if grid == maps.FULL else "custom"
+    sections = [_about_section(grid, name, wall), _claims_section(verdicts), table2, validation,
                 *map_sections[:2], time_histories, moments, map_sections[2],
                 fig6_section(root, map_data)]
     markdown, page = report.write(root, "iadsim: reproduction of the aeroshell-IAD paper",

@@ -37,6 +37,8 @@ class Grid:
 
     def __post_init__(self) -> None:
         for name in ("n_kappa", "n_eta"):
+            if isinstance(getattr(self, name), np.integer):  # (a count from numpy)
+                object.__setattr__(self, name, int(getattr(self, name)))
             value = checks.integer_at_least(f"grid.{name}", getattr(self, name), 3)
             if value > MAX_GRID_POINTS:
                 raise InputError(f"grid.{name}", f"be at most {MAX_GRID_POINTS}", value)
@@ -44,11 +46,6 @@ class Grid:
 
 FULL = Grid(32, 32)
 QUICK = Grid(6, 5)
-
-
-def grid_name(grid: Grid) -> str:
-    """'full', 'quick' or 'custom', as the report names a grid."""
-    return {FULL: "full", QUICK: "quick"}.get(grid, "custom")
 
 #: name -> (case preset, configuration values) of each sweep: the paper vehicle's run
 #: configuration, swept over kappa_hat x eta_hat like any other configuration.
