@@ -182,3 +182,38 @@ def test_ctrl_c_keeps_the_finished_chunks_and_says_so(tmp_path):
                            capture_output=True, text=True, timeout=300)
     assert rerun.returncode == 0, rerun.stderr
     assert resumed_counts(rerun.stdout) == (CASES, CASES - kept, kept, 0)
+
+
+def test_a_wait_on_a_runner_closed_with_cancel_ends_instead_of_hanging():
+    """A running chunk whose future will never finish once its runner is closed with cancel
+    (a process pool whose workers died of the same Ctrl-C): ``as_completed`` keeps waiting
+    while the runner is open, and raises ``CancelledError`` within a poll once it is closed
+    (a map thread of ``iadsim reproduce`` waiting for ever kept the process from exiting)."""
+    import threading
+    import time
+    from concurrent.futures import CancelledError
+
+    from iadsim.sweep.distributed import ThreadRunner
+
+    release = threading.Event()
+    runner = ThreadRunner(1)
+    outcome = {}
+
+    def consume():
+        try:
+            outcome["results"] = list(runner.as_completed([runner.submit(release.wait, 60)]))
+        except CancelledError as error:
+            outcome["error"] = error
+            outcome["at"] = time.perf_counter()
+
+    waiter = threading.Thread(target=consume)
+    waiter.start()
+    time.sleep(4 * runner.POLL_S)
+    assert waiter.is_alive() and not outcome  # open: still waiting for the chunk
+    closed = time.perf_counter()
+    runner.close(cancel=True)
+    waiter.join(timeout=20 * runner.POLL_S)
+    release.set()  # (lets the chunk's thread end)
+    assert not waiter.is_alive()
+    assert "runner was closed with 1 chunk(s) unfinished" in str(outcome["error"])
+    assert outcome["at"] - closed < 4 * runner.POLL_S

@@ -33,7 +33,13 @@ import gc
 import multiprocessing
 import os
 import signal
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    CancelledError,
+    ProcessPoolExecutor,
+    ThreadPoolExecutor,
+    wait,
+)
 
 from threadpoolctl import threadpool_limits
 
@@ -132,7 +138,18 @@ def _leave_on_interrupt() -> None:
 
 
 class _PoolRunner:
-    """A ``concurrent.futures`` executor as a runner (``self._pool``)."""
+    """A ``concurrent.futures`` executor as a runner (``self._pool``).
+
+    After ``close(cancel=True)`` a wait in :meth:`as_completed` that sees no chunk finish
+    within :attr:`POLL_S` raises ``CancelledError``: a process pool shut down while its
+    workers die of the same Ctrl-C can leave a running chunk's future pending for ever,
+    and a map thread of ``iadsim reproduce`` waiting on it kept the process from exiting
+    (interrupts 8 s into a warm reproduction hung in 2 of 4 tries before this).
+    """
+
+    #: How often a wait for chunks checks whether the runner was closed [s].
+    POLL_S = 0.25
+    _cancelled = False
 
     def submit(self, fn, *args):
         return self._pool.submit(fn, *args)
@@ -140,11 +157,15 @@ class _PoolRunner:
     def as_completed(self, handles):
         pending = set(handles)
         while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            done, pending = wait(pending, timeout=self.POLL_S, return_when=FIRST_COMPLETED)
+            if not done and self._cancelled:
+                raise CancelledError(f"the runner was closed with {len(pending)} chunk(s) "
+                                     "unfinished")
             for future in done:
                 yield future, future.result()
 
     def close(self, cancel: bool = False) -> None:
+        self._cancelled = self._cancelled or cancel
         self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
 
 
