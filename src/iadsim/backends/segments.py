@@ -336,8 +336,9 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
     whole duration: a free flight of 200 s stops by Mach at ~20 s).  Each case's steps
     depend on its own state only; a case's result can still differ in the last bit with
     the other cases of its batch (diffrax evaluates the dense output at a segment end when
-    any case of the batch had an event there), so sweeps fix the batch composition from
-    the spec.
+    any case of the batch had an event there) and with its place in the batch (rotating
+    a batch changed the bits of 1 case in 8, docs/sweeps.md), so sweeps fix the batch
+    composition and order from the spec.
     """
     batched_segment = jax.vmap(_segment_solve(stop_rules, solver_name, options),
                                in_axes=(0, 0, 0, 0, 0, 0, None, None, None, None))
