@@ -412,7 +412,7 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     leaves, treedef = jax.tree_util.tree_flatten(padded.eom)
     fixed = [jnp.asarray(a) for a in (*leaves, padded.stop_mach, padded.alpha_limit_rad)]
     carried = _initial_carry(padded.y0)
-    run, alpha, delta_theta, used = None, [], [], 0
+    run, alpha, delta_theta = None, [], []
     for first in range(0, starts.size, capacity):
         window = slice(first, first + capacity)
         arrays = [*fixed, *(jnp.asarray(a) for a in _padded_table(
@@ -423,15 +423,16 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
             run = _flat_program(batch.structure.stop_rules, capacity, solver_name,
                                 program_options(options, solver_name), treedef,
                                 program_cache.signature(arrays))
-        saved_alpha, saved_delta, count, *carried = (np.asarray(x) for x in run(*arrays))
-        alpha.append(saved_alpha[:int(count)])
-        delta_theta.append(saved_delta[:int(count)])
-        used += int(count)
-        if np.all(carried[CARRIED.index("done")]) or int(count) < starts[window].size:
+        saved_alpha, saved_delta, segments_run, *carried = (
+            np.asarray(x) for x in run(*arrays))
+        alpha.append(saved_alpha[:int(segments_run)])
+        delta_theta.append(saved_delta[:int(segments_run)])
+        if np.all(carried[CARRIED.index("done")]) or segments_run < starts[window].size:
             break
     count = batch.size  # the padding's rows are dropped
     alpha = np.concatenate(alpha)[:, :count]
     delta_theta = np.concatenate(delta_theta)[:, :count]
+    used = alpha.shape[0]
     y_final, _, _, t_final, termination, result, steps, rejected = (
         x[:count] for x in carried)
     alpha = _on_grid(alpha, used, times, np.degrees(np.arctan2(batch.y0[:, 1],
