@@ -15,27 +15,32 @@ spec = SweepSpec.of_preset("constant-velocity",
                            axes=(Axis("interface.kappa_hat", (0.1, 1.0)),
                                  Axis("interface.eta_hat", (0.5,))), chunk_size=2, fit=False)
 dataset, _ = run_sweep(spec, sys.argv[1], workers=1)
+print(sorted(name for name in ("diffrax", "equinox", "optimistix", "lineax")
+             if name in sys.modules))
 """
 
 
-def run_in_new_process(cache, output):
+def run_in_new_process(cache, output) -> str:
+    """Run SCRIPT; its output: which of diffrax and its libraries it imported."""
     env = {**os.environ, "IADSIM_CACHE_DIR": str(cache), "OPENBLAS_NUM_THREADS": "1",
            "JAX_PLATFORMS": "cpu"}
-    subprocess.run([sys.executable, "-c", SCRIPT, str(output)], check=True, env=env,
-                   capture_output=True, text=True)
+    return subprocess.run([sys.executable, "-c", SCRIPT, str(output)], check=True, env=env,
+                          capture_output=True, text=True).stdout.strip()
 
 
 def test_a_second_process_loads_the_exported_program_and_gets_the_same_bits(tmp_path):
+    """... and without importing diffrax (0.45-0.65 s), which only tracing needs."""
     from iadsim.sweep import dataset as sweep_dataset
 
     cache = tmp_path / "cache"
-    run_in_new_process(cache, tmp_path / "first.nc")
+    traced = run_in_new_process(cache, tmp_path / "first.nc")
+    assert traced == "['diffrax', 'equinox', 'lineax', 'optimistix']"
     entries = sorted((cache / "programs").glob("*.bin"))
     # the batch program and the spectral radius's Jacobian program
     assert [e.name.split("-")[0] for e in entries] == ["_jacobians", "solve"]
     assert all(entry.stat().st_size > 10_000 for entry in entries)
     written = [entry.stat().st_mtime_ns for entry in entries]
-    run_in_new_process(cache, tmp_path / "second.nc")
+    assert run_in_new_process(cache, tmp_path / "second.nc") == "[]"
     assert sorted((cache / "programs").glob("*.bin")) == entries  # loaded, not re-exported
     assert [entry.stat().st_mtime_ns for entry in entries] == written
     first = sweep_dataset.read(tmp_path / "first.nc")

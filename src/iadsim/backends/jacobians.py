@@ -58,7 +58,7 @@ def _program(function, treedef, signature: tuple, settings: tuple):
         return function(jax.tree_util.tree_unflatten(treedef, arrays[:-1]), arrays[-1],
                         *settings)
 
-    return program_cache.exported(function.__name__, flat, program_cache.specs(signature),
+    return program_cache.exported(function.__name__, lambda: flat, program_cache.specs(signature),
                                   str(treedef), settings)
 
 

@@ -83,15 +83,18 @@ def specs(signature: tuple) -> list:
     return [jax.ShapeDtypeStruct(shape, np.dtype(dtype)) for shape, dtype in signature]
 
 
-def exported(name: str, function, specs, *settings):
-    """``function`` (a flat function of arrays) traced once and kept as an exported program.
+def exported(name: str, build, specs, *settings):
+    """The function ``build()`` returns (a flat function of arrays) traced once and kept as
+    an exported program.
 
     Parameters
     ----------
     name
         What the program is (part of the key).
-    function
-        A pure function of arrays (no pytrees of custom classes).
+    build
+        Makes the function, a pure function of arrays (no pytrees of custom classes):
+        called only when the program is not in the cache, so what it needs (diffrax, for a
+        batch program) is imported only then.
     specs
         ``jax.ShapeDtypeStruct`` of each argument.
     settings
@@ -99,20 +102,24 @@ def exported(name: str, function, specs, *settings):
 
     Returns
     -------
-    A callable with ``function``'s signature: the deserialised program compiled for
-    ``specs``, or ``jax.jit(function)`` when the cache is off or the program cannot be
+    A callable with the function's signature: the deserialised program compiled for
+    ``specs``, or the function jitted when the cache is off or the program cannot be
     exported.
     """
     folder = directory()
     if folder is None:
-        return jax.jit(function)
+        return jax.jit(build())
     specs = tuple(specs)
     path = folder / "programs" / f"{name}-{key(name, settings, specs)}.bin"
     path.parent.mkdir(parents=True, exist_ok=True)
     # One process at a time exports and compiles a program: the others wait, then load the
     # exported program and XLA's cached compilation instead of compiling it again at once.
     with _locked(path.with_suffix(".lock")):
-        program = _load(path) or _export(path, function, specs)
+        program = _load(path)
+        function = None
+        if program is None:
+            function = build()
+            program = _export(path, function, specs)
         if program is None:  # cannot be exported: compiled in this process
             return jax.jit(function)
         return jax.jit(program.call).lower(*specs).compile()

@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from iadsim.analysis import modes as modes_module
+from iadsim.analysis.fast_fit import compile_kernels as load_fit_kernels
 from iadsim.analysis.fast_fit import fit_many
 from iadsim.analysis.modes import linear_modes, matching_mode
 from iadsim.analysis.regime import classify_regime
@@ -275,4 +276,4 @@ def _modes_from_eigenvalues(values) -> tuple[np.ndarray, np.ndarray]:
     return decay[order], omega[order]
 
 
-__all__ = ["build_batch", "compute_chunk", "linear_map", "plan_chunks"]
+__all__ = ["build_batch", "compute_chunk", "linear_map", "load_fit_kernels", "plan_chunks"]

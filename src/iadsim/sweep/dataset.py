@@ -8,6 +8,7 @@ time is recorded, so an interrupted-and-resumed sweep gives an identical dataset
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata
 import json
 import os
@@ -188,6 +189,22 @@ def _umask() -> int:
 #: not safe to call from two threads at once (two threads of ``iadsim reproduce`` reading
 #: two finished maps at once crashed the process with a segmentation fault).
 NETCDF_LOCK = threading.Lock()
+
+
+#: What xarray imports on its first Dataset (``dask.array``, to tell dask arrays from
+#: numpy's) and its first NetCDF write (dask's scheduler lookup imports ``distributed``):
+#: 0.4 s, measured on a warm 64-case sweep's profile.
+XARRAY_LAZY_IMPORTS = ("dask.array", "distributed", "netCDF4")
+
+
+def preload_lazy_imports() -> None:
+    """Import :data:`XARRAY_LAZY_IMPORTS` now (those installed): a sweep does this while its
+    chunks compute, so that assembling and writing its dataset do not wait for them."""
+    for name in XARRAY_LAZY_IMPORTS:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            continue
 
 
 def write_netcdf(dataset, path: Path | str) -> Path:

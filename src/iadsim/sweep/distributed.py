@@ -117,6 +117,8 @@ class SerialRunner:
 
     name = "serial"
     workers = 1
+    #: Chunks run in this process (see :func:`iadsim.sweep.run.while_chunks_run`).
+    in_this_process = True
 
     def submit(self, fn, *args):
         return (fn, args)
@@ -173,6 +175,7 @@ class ProcessRunner(_PoolRunner):
     """Local worker processes (spawned)."""
 
     name = "processes"
+    in_this_process = False
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -197,6 +200,7 @@ class ThreadRunner(_PoolRunner):
     """
 
     name = "threads"
+    in_this_process = True
 
     def __init__(self, workers: int) -> None:
         self.workers = workers
@@ -222,6 +226,7 @@ class DaskRunner:
     """
 
     name = "dask"
+    in_this_process = False
 
     def __init__(self, address: str | None = None, workers: int | None = None,
                  client=None) -> None:

@@ -193,6 +193,7 @@ def _compute(spec, missing, radius, runner, store, results, report) -> int:
                                radius[list(chunk.cases)])
         submitted.append(handle)  # keeps the handles alive: their ids are the keys
         chunk_of[id(handle)] = chunk
+    while_chunks_run(runner)
     computed = 0
     for handle, arrays in runner.as_completed(submitted):
         chunk = chunk_of[id(handle)]
@@ -204,6 +205,18 @@ def _compute(spec, missing, radius, runner, store, results, report) -> int:
         if report:
             report(computed)
     return computed
+
+
+def while_chunks_run(runner) -> None:
+    """What this process would otherwise wait for after the chunks, done while they run:
+    the imports of assembling and writing the dataset
+    (:func:`iadsim.sweep.dataset.preload_lazy_imports`, 0.4 s) and, when the chunks run in
+    this process, the fit's compiled kernels loaded from numba's cache (0.3 s, under
+    Python's lock) while the chunks integrate (without it).  A warm 64-case free-flight
+    sweep in two threads: 3.41-3.52 s wall against 3.60-3.84 s without (R 1.39-1.43)."""
+    sweep_dataset.preload_lazy_imports()
+    if getattr(runner, "in_this_process", False):
+        _compute_side().load_fit_kernels()
 
 
 def dispatch_order(chunks) -> list:
