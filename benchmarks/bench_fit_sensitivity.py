@@ -5,8 +5,9 @@ For each map (its 32 x 32 histories, cached by ``benchmarks/fit_histories.py``),
 fit (``iadsim.analysis.fast_fit.fit_many``) of alpha(t) and of alpha(t) (1 + eps z), z
 standard normal, one seed after another.  A cell whose ``fit_accepted`` flips, or whose
 ``b_long_per_s`` moves by more than ``--tolerance``, under a perturbation of eps = 1e-15
-(5 ulp at most) has an answer that rounding decides: any change of the fit's or the
-integration's arithmetic, however exact, may move it as much.  So this is the floor of
+(about 4 ulp typically, a few tens at most over 4,000 samples) has an answer that
+rounding decides: any change of the fit's or the integration's arithmetic, however
+exact, may move it as much.  So this is the floor of
 what a comparison of two fits (``bench_fit.py``'s "same answers") can resolve.  Each changed
 cell is also counted by whether the pencil's guesses (``iadsim.analysis.fit.prepare``)
 changed in number, the pencil's discrete choice.
@@ -34,12 +35,11 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fit_histories  # noqa: E402
 
-MAPS = ("fig06_constant_velocity", "fig07a_free_flight_neutral", "fig07b_free_flight_stable",
-        "fig07c_free_flight_unstable", "gravity_off_free_flight_neutral")
-
 
 def fitted(series):
     """(b_long_per_s, accepted, pencil guesses) per record (None rows: NaN, False, 0)."""
+    from threadpoolctl import threadpool_limits
+
     from iadsim.analysis import fit as reference
     from iadsim.analysis.fast_fit import fit_many
 
@@ -49,7 +49,7 @@ def fitted(series):
     guesses = np.zeros(len(series), dtype=np.int64)
     for row, result in zip(rows, fit_many(series[i] for i in rows), strict=True):
         b[row], accepted[row] = result.b_long_per_s, result.accepted
-    with np.errstate(all="ignore"):
+    with threadpool_limits(1), np.errstate(all="ignore"):  # as fit_many's own pencil
         for row in rows:
             prepared = reference.prepare(*series[row])
             guesses[row] = len(getattr(prepared, "guesses", ()))
@@ -78,8 +78,12 @@ def main(argv=None) -> None:
     parser.add_argument("--eps", type=float, default=1e-15, help="relative perturbation")
     parser.add_argument("--seeds", type=int, default=2, help="perturbations per map (2)")
     parser.add_argument("--tolerance", type=float, default=1e-4, help="|dB| bound [1/s]")
-    parser.add_argument("--maps", nargs="*", default=list(MAPS))
+    parser.add_argument("--maps", nargs="*", help="the maps (default: all of reproduce's)")
     args = parser.parse_args(argv)
+    if not args.maps:
+        from iadsim.reproduce.maps import SWEEPS
+
+        args.maps = list(SWEEPS)
     from iadsim.analysis.fast_fit import compile_kernels
 
     compile_kernels()

@@ -15,17 +15,18 @@ spec = SweepSpec.of_preset("constant-velocity",
                            axes=(Axis("interface.kappa_hat", (0.1, 1.0)),
                                  Axis("interface.eta_hat", (0.5,))), chunk_size=2, fit=False)
 dataset, _ = run_sweep(spec, sys.argv[1], workers=1)
-print(sorted(name for name in ("diffrax", "equinox", "optimistix", "lineax")
-             if name in sys.modules))
+print("IMPORTED", sorted(name for name in ("diffrax", "equinox", "optimistix", "lineax")
+                         if name in sys.modules))
 """
 
 
 def run_in_new_process(cache, output) -> str:
-    """Run SCRIPT; its output: which of diffrax and its libraries it imported."""
+    """Run SCRIPT; which of diffrax and its libraries it imported (its IMPORTED line)."""
     env = {**os.environ, "IADSIM_CACHE_DIR": str(cache), "OPENBLAS_NUM_THREADS": "1",
            "JAX_PLATFORMS": "cpu"}
-    return subprocess.run([sys.executable, "-c", SCRIPT, str(output)], check=True, env=env,
-                          capture_output=True, text=True).stdout.strip()
+    stdout = subprocess.run([sys.executable, "-c", SCRIPT, str(output)], check=True, env=env,
+                            capture_output=True, text=True).stdout
+    return next(line for line in stdout.splitlines() if line.startswith("IMPORTED "))[9:]
 
 
 def test_a_second_process_loads_the_exported_program_and_gets_the_same_bits(tmp_path):

@@ -19,7 +19,8 @@ The backend's rooms, one concern each:
 - :mod:`iadsim.backends.jacobians`: :func:`spectral_radius`, :func:`modal_eigenvalues`.
 
 This module re-exports their public names; :class:`Rodas4` and :func:`segment_result`
-(diffrax's) are imported when first asked for.
+(diffrax's) are imported when first asked for, and are not in ``__all__`` (a star import
+would import diffrax).
 """
 
 from iadsim.backends.batches import (

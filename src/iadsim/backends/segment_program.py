@@ -124,7 +124,8 @@ def _segment_solve(stop_rules: StopRules, solver_name: str, options: BackendOpti
     """The solve of one case over one output segment, as :func:`_compiled` vmaps it.
 
     The step controller reads its tolerances and minimum step from ``control``
-    (:func:`tolerances`); the Newton iterations of the ESDIRK solvers use ``options``' own.
+    (:func:`~.segments.tolerances`); the Newton iterations of the ESDIRK solvers use
+    ``options``' own.
     Returns the saved angles, the end time and state, the stop rule that fired (its
     :data:`TERMINATIONS` code, 0 for none), the corrected result code (:func:`segment_result`)
     and the step counts.
@@ -212,7 +213,7 @@ _FAILURE = TERMINATIONS.index("solver-failure")
 @lru_cache(maxsize=16)
 def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptions):
     """One jitted solve of a whole batch per (stop rules, segment capacity, solver,
-    :func:`program_options`).
+    :func:`~.segments.program_options`).
 
     Notes
     -----
@@ -223,8 +224,8 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
     segments (its output buffer is updated in place) calls the vmapped ``diffeqsolve`` of
     each segment (:func:`_segment_solve`), carrying the state and the step size
     (:func:`_advance`), until every case has stopped or the table's ``n_segments`` are
-    done.  The table (:func:`segment_table`, padded to ``capacity`` rows) is an argument,
-    so the duration and the output rate do not shape the program; so is the carried state
+    done.  The table (:func:`~.segments.segment_table`, padded to ``capacity`` rows) is an
+    argument, so the duration and the output rate do not shape the program; so is the carried state
     (:data:`CARRIED`), which the program returns: a table longer than ``capacity`` is run
     window by window, each call going on from the state the last one returned, with the
     same steps as one long loop (and output buffers of ``capacity`` segments, not of the

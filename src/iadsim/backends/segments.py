@@ -17,7 +17,7 @@ word a failed case's message.
 
 from __future__ import annotations
 
-from iadsim.backends import jax_config  # noqa: F401 -- first: float64 before diffrax
+from iadsim.backends import jax_config  # noqa: F401 -- first: float64 before jax.numpy
 
 # isort: split
 
@@ -41,7 +41,7 @@ from iadsim.solver_options import (
 )
 from iadsim.stop_rules import TERMINATIONS
 
-#: Output points per segment (see :func:`iadsim.backends.segment_program.flat_program`).
+#: Output points per segment (see ``iadsim.backends.segment_program._compiled``).
 SEGMENT_POINTS = 64
 #: First trial step [s]; the controller grows it by up to 10x per accepted step.
 FIRST_STEP_S = 1e-4
@@ -147,6 +147,19 @@ def _flat_program(stop_rules, capacity: int, solver_name: str, options: BackendO
                                   stop_rules, capacity, solver_name, options, str(treedef))
 
 
+def _failure_messages(failed, left_range, result, t_final, y_final) -> list[str]:
+    """Per case, why it failed ("" if it did not): diffrax's message of its result code,
+    or where it left the atmosphere's altitude range (diffrax is imported only for a
+    failure of the solver's own)."""
+    messages = _result_messages() if np.any(failed & ~left_range) else {}
+    message = [(messages.get(int(r), "") or "non-finite state") if f else ""
+               for r, f in zip(result, failed, strict=True)]
+    for row in np.flatnonzero(left_range):
+        message[row] = (f"left the atmosphere's valid altitude range at t = "
+                        f"{float(t_final[row]):.6g} s, altitude {float(y_final[row, 6]):.6g} m")
+    return message
+
+
 def _result_messages() -> dict[int, str]:
     """diffrax (and optimistix, lineax) result messages by code."""
     import diffrax
@@ -213,15 +226,10 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     delta_theta = np.where(np.isfinite(alpha), delta_theta, np.nan)
     left_range = termination == TERMINATIONS.index("altitude-range")
     failed = (termination == TERMINATIONS.index("solver-failure")) | left_range
-    messages = _result_messages() if np.any(failed) else {}
-    message = [(messages.get(int(r), "") or "non-finite state") if f else ""
-               for r, f in zip(result, failed, strict=True)]
-    for row in np.flatnonzero(left_range):
-        message[row] = (f"left the atmosphere's valid altitude range at t = "
-                        f"{float(t_final[row]):.6g} s, altitude {float(y_final[row, 6]):.6g} m")
     return BatchResult(
         time_s=times[:alpha.shape[1]], alpha_deg=alpha, delta_theta_deg=delta_theta,
         n_saved=np.isfinite(alpha).sum(axis=1), final_time_s=t_final, final_state=y_final,
         termination=termination.astype(np.int64), status=failed.astype(np.int64),
-        message=message, num_steps=steps.astype(np.int64),
+        message=_failure_messages(failed, left_range, result, t_final, y_final),
+        num_steps=steps.astype(np.int64),
         num_rejected=rejected.astype(np.int64), solver=solver_name)

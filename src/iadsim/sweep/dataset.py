@@ -192,18 +192,20 @@ NETCDF_LOCK = threading.Lock()
 
 
 #: What xarray imports on its first Dataset (``dask.array``, to tell dask arrays from
-#: numpy's) and its first NetCDF write (dask's scheduler lookup imports ``distributed``):
-#: 0.4 s, measured on a warm 64-case sweep's profile.
-XARRAY_LAZY_IMPORTS = ("dask.array", "distributed", "netCDF4")
+#: numpy's: 0.27 s) and on its first NetCDF write (dask's scheduler lookup imports
+#: ``distributed``: 0.11 s; the netCDF4 engine), measured on a warm 64-case sweep.
+XARRAY_LAZY_IMPORTS = {"dataset": ("dask.array",), "writing": ("distributed", "netCDF4")}
 
 
-def preload_lazy_imports() -> None:
-    """Import :data:`XARRAY_LAZY_IMPORTS` now (those installed): a sweep does this while its
-    chunks compute, so that assembling and writing its dataset do not wait for them."""
-    for name in XARRAY_LAZY_IMPORTS:
+def preload_lazy_imports(*, writing: bool) -> None:
+    """Import :data:`XARRAY_LAZY_IMPORTS` now (those that import; ``writing``: the writer's
+    too): a sweep does this while its chunks compute, so that assembling and writing its
+    dataset do not wait for them."""
+    names = XARRAY_LAZY_IMPORTS["dataset"] + (XARRAY_LAZY_IMPORTS["writing"] if writing else ())
+    for name in names:
         try:
             importlib.import_module(name)
-        except ImportError:
+        except Exception:  # noqa: BLE001 -- optional: xarray itself reports a broken one
             continue
 
 

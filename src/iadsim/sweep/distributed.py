@@ -117,7 +117,10 @@ class SerialRunner:
 
     name = "serial"
     workers = 1
-    #: Chunks run in this process (see :func:`iadsim.sweep.run.while_chunks_run`).
+    #: Whether submitted chunks run while the caller goes on (here: when their results are
+    #: asked for), and whether they run in this process (see
+    #: :func:`iadsim.sweep.run.while_chunks_run`).
+    concurrent = False
     in_this_process = True
 
     def submit(self, fn, *args):
@@ -175,6 +178,7 @@ class ProcessRunner(_PoolRunner):
     """Local worker processes (spawned)."""
 
     name = "processes"
+    concurrent = True
     in_this_process = False
 
     def __init__(self, workers: int) -> None:
@@ -200,6 +204,7 @@ class ThreadRunner(_PoolRunner):
     """
 
     name = "threads"
+    concurrent = True
     in_this_process = True
 
     def __init__(self, workers: int) -> None:
@@ -226,6 +231,7 @@ class DaskRunner:
     """
 
     name = "dask"
+    concurrent = True
     in_this_process = False
 
     def __init__(self, address: str | None = None, workers: int | None = None,

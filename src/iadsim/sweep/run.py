@@ -155,7 +155,8 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
         runner_name = runner.name
         try:
             computed = _compute(spec, missing, radius, runner, store, results,
-                                progress and (lambda count: progress(resumed + count, spec.size)))
+                                progress and (lambda count: progress(resumed + count, spec.size)),
+                                writing=output is not None)
         except BaseException:
             if own:
                 runner.close(cancel=True)
@@ -181,10 +182,10 @@ def _run_chunks(spec, output, store, started, *, workers, scheduler, cluster_wor
                                  **summary)
 
 
-def _compute(spec, missing, radius, runner, store, results, report) -> int:
+def _compute(spec, missing, radius, runner, store, results, report, *, writing) -> int:
     """Run the ``missing`` chunks on ``runner``, each finished one into ``store`` (or
-    ``results``); ``report(cases computed so far)`` after each unless ``report`` is None.
-    Returns the cases computed."""
+    ``results``); ``report(cases computed so far)`` after each unless ``report`` is None
+    (``writing``: a NetCDF file will be written). Returns the cases computed."""
     spec_json = spec.to_json()
     compute_chunk = _compute_side().compute_chunk
     submitted, chunk_of = [], {}
@@ -193,7 +194,8 @@ def _compute(spec, missing, radius, runner, store, results, report) -> int:
                                radius[list(chunk.cases)])
         submitted.append(handle)  # keeps the handles alive: their ids are the keys
         chunk_of[id(handle)] = chunk
-    while_chunks_run(runner)
+    if getattr(runner, "concurrent", False):
+        while_chunks_run(runner, fit=spec.fit, writing=writing)
     computed = 0
     for handle, arrays in runner.as_completed(submitted):
         chunk = chunk_of[id(handle)]
@@ -207,15 +209,16 @@ def _compute(spec, missing, radius, runner, store, results, report) -> int:
     return computed
 
 
-def while_chunks_run(runner) -> None:
-    """What this process would otherwise wait for after the chunks, done while they run:
-    the imports of assembling and writing the dataset
-    (:func:`iadsim.sweep.dataset.preload_lazy_imports`, 0.4 s) and, when the chunks run in
-    this process, the fit's compiled kernels loaded from numba's cache (0.3 s, under
-    Python's lock) while the chunks integrate (without it).  A warm 64-case free-flight
-    sweep in two threads: 3.41-3.52 s wall against 3.60-3.84 s without (R 1.39-1.43)."""
-    sweep_dataset.preload_lazy_imports()
-    if getattr(runner, "in_this_process", False):
+def while_chunks_run(runner, *, fit: bool, writing: bool) -> None:
+    """What this process would otherwise wait for after the chunks, done while a
+    ``concurrent`` runner runs them: the imports of assembling (and, ``writing``, of
+    writing) the dataset (:func:`iadsim.sweep.dataset.preload_lazy_imports`, 0.4 s) and,
+    with ``fit`` and chunks in this process's threads, the fit's compiled kernels loaded
+    from numba's cache (0.3 s, under Python's lock) while the chunks integrate (without
+    it).  A warm 64-case free-flight sweep in two threads: 3.41-3.52 s wall against
+    3.60-3.84 s without (R 1.39-1.43)."""
+    sweep_dataset.preload_lazy_imports(writing=writing)
+    if fit and getattr(runner, "in_this_process", False):
         _compute_side().load_fit_kernels()
 
 
