@@ -116,12 +116,11 @@ def exported(name: str, build, specs, *settings):
     # exported program and XLA's cached compilation instead of compiling it again at once.
     with _locked(path.with_suffix(".lock")):
         program = _load(path)
-        function = None
         if program is None:
             function = build()
             program = _export(path, function, specs)
-        if program is None:  # cannot be exported: compiled in this process
-            return jax.jit(function)
+            if program is None:  # cannot be exported: compiled in this process
+                return jax.jit(function)
         return jax.jit(program.call).lower(*specs).compile()
 
 

@@ -194,8 +194,7 @@ def _compute(spec, missing, radius, runner, store, results, report, *, writing) 
                                radius[list(chunk.cases)])
         submitted.append(handle)  # keeps the handles alive: their ids are the keys
         chunk_of[id(handle)] = chunk
-    if getattr(runner, "concurrent", False):
-        while_chunks_run(runner, fit=spec.fit, writing=writing)
+    while_chunks_run(runner, fit=spec.fit, writing=writing)
     computed = 0
     for handle, arrays in runner.as_completed(submitted):
         chunk = chunk_of[id(handle)]
@@ -216,7 +215,10 @@ def while_chunks_run(runner, *, fit: bool, writing: bool) -> None:
     with ``fit`` and chunks in this process's threads, the fit's compiled kernels loaded
     from numba's cache (0.3 s, under Python's lock) while the chunks integrate (without
     it).  A warm 64-case free-flight sweep in two threads: 3.41-3.52 s wall against
-    3.60-3.84 s without (R 1.39-1.43)."""
+    3.60-3.84 s without (R 1.39-1.43).  Nothing for a runner whose chunks run only when
+    their results are asked for (:class:`iadsim.sweep.distributed.SerialRunner`)."""
+    if not getattr(runner, "concurrent", False):  # (optional attributes of a runner)
+        return
     sweep_dataset.preload_lazy_imports(writing=writing)
     if fit and getattr(runner, "in_this_process", False):
         _compute_side().load_fit_kernels()
