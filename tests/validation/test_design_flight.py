@@ -80,6 +80,7 @@ def test_static_boundary_sensitivities(frozen):
                  "iad.cmq_per_rad"):
         assert abs(by_name[name].elasticity) < 1e-6, by_name[name]
     for row in table:
+        assert row.finite_difference is not None, (row.parameter, row.finite_difference_note)
         if abs(row.elasticity) > 1e-3:
             assert abs(row.dkappa_hat_dp - row.finite_difference) <= 1e-4 * abs(
                 row.finite_difference), row

@@ -60,7 +60,7 @@ def test_sensitivities_match_finite_differences(trim, eta_hat):
                                    np.asarray(trim.reference_state), crossing, Margin())
     assert len(table) == 11
     for row in table:
-        assert row.finite_difference is not None, row.parameter
+        assert row.finite_difference is not None, (row.parameter, row.finite_difference_note)
         assert abs(row.dkappa_hat_dp - row.finite_difference) <= 1e-4 * abs(
             row.finite_difference), row
     elasticities = [abs(r.elasticity) for r in table]

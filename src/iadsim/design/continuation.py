@@ -125,6 +125,9 @@ class Boundary:
     branches: tuple
     seeds: int
     settings: ContinuationSettings = field(default_factory=ContinuationSettings)
+    #: (kind, log10 kappa_hat, log10 eta_hat, why) of each seed whose Newton correction
+    #: failed (a branch through it is traced only if another seed reaches it).
+    failed_seeds: tuple = ()
 
     @property
     def points(self) -> list:
@@ -158,10 +161,15 @@ def _evaluate(affine, margin: Margin, kind: str, x, predicted: complex) -> _Node
     return _Node(np.array(x, dtype=float), value, d_value, rule.excess(value), gradient, point)
 
 
+def _tolerance(margin: Margin, kind: str, node: _Node) -> float:
+    """The Newton tolerance on the node's g (:meth:`~iadsim.design.spectrum.Margin.tolerance`)."""
+    rule = margin if kind == "dynamic" else STATIC
+    return rule.tolerance(node.eigenvalue, node.spectrum.radius)
+
+
 def _correct(affine, margin, kind, x0, predicted, settings, tangent=None):
     """Newton on g = 0 (minimum-norm steps, or with the arclength row t . (x - x0) = 0)."""
     x = np.array(x0, dtype=float)
-    tolerance = margin.tolerance
     for iteration in range(settings.max_newton + 1):
         node = _evaluate(affine, margin, kind, x, predicted)
         if not np.all(np.isfinite(node.gradient)) or not math.isfinite(node.g):
@@ -178,7 +186,8 @@ def _correct(affine, margin, kind, x0, predicted, settings, tangent=None):
                 return None, iteration
             step = -np.linalg.solve(matrix, [node.g, tangent @ (x - x0)])
         step_norm = float(np.abs(step).max())
-        if abs(node.g) <= tolerance and (iteration > 0 or step_norm < 1e-12):
+        if abs(node.g) <= _tolerance(margin, kind, node) and (iteration > 0 or
+                                                               step_norm < 1e-12):
             return node, iteration
         if step_norm > 0.5:
             return None, iteration
@@ -237,7 +246,7 @@ def _edge_point(affine, margin, kind, inside: _Node, outside: _Node, box: Box, s
     predicted = inside.eigenvalue + complex(inside.d_eigenvalue @ (x - inside.x))
     for _ in range(settings.max_newton + 1):
         node = _evaluate(affine, margin, kind, x, predicted)
-        if abs(node.g) <= margin.tolerance:
+        if abs(node.g) <= _tolerance(margin, kind, node):
             return node if box.contains(node.x, 1e-9) else None
         if node.gradient[free] == 0.0:
             return None
@@ -465,7 +474,7 @@ def trace_boundaries(affine, margin: Margin | None = None, box: Box | None = Non
     log_k, log_e, dynamic, static = _grid_values(affine, margin, box, settings)
     cell = min(np.diff(log_k).min(), np.diff(log_e).min())
     branches, traced = [], {kind: [] for kind in KINDS}
-    seeds = 0
+    seeds, failed = 0, []
     for kind, values in (("dynamic", dynamic), ("static", static)):
         if kind not in kinds:
             continue
@@ -478,9 +487,13 @@ def trace_boundaries(affine, margin: Margin | None = None, box: Box | None = Non
             index = _seed_index(point, kind, margin)
             if index is None:
                 continue
-            start, _ = _correct(affine, margin, kind, x, complex(point.values[index]),
-                                settings)
-            if start is None or not box.contains(start.x, 1e-9) or \
+            start, steps = _correct(affine, margin, kind, x, complex(point.values[index]),
+                                    settings)
+            if start is None:
+                failed.append((kind, float(x[0]), float(x[1]),
+                               f"Newton correction failed after {steps} steps"))
+                continue
+            if not box.contains(start.x, 1e-9) or \
                     _covered(start.x, start.eigenvalue, traced[kind], 0.3 * cell):
                 continue
             seeds += 1
@@ -488,4 +501,4 @@ def trace_boundaries(affine, margin: Margin | None = None, box: Box | None = Non
             traced[kind].append(nodes)
             branches.append(Branch(kind, _to_points(nodes, kind, margin, len(branches)), ends,
                                    closed))
-    return Boundary(margin, box, affine.label, tuple(branches), seeds, settings)
+    return Boundary(margin, box, affine.label, tuple(branches), seeds, settings, tuple(failed))

@@ -56,6 +56,9 @@ def boundary_document(boundaries: list, wall_time_s: float | None = None) -> dic
         "references": [b.reference for b, _ in boundaries],
         "points": boundary_rows(boundaries),
         "branches": branches,
+        "failed_seeds": [{"reference": b.reference, "kind": kind, "kappa_hat": 10.0 ** k,
+                          "eta_hat": 10.0 ** e, "reason": why}
+                         for b, _ in boundaries for kind, k, e, why in b.failed_seeds],
         "units": POINT_UNITS,
         "message": boundary_message(boundaries),
     }
@@ -74,6 +77,9 @@ def boundary_message(boundaries: list) -> str:
         if not boundary.points:
             text = (f"{boundary.reference}: no boundary in {boundary.box.describe()} (the "
                     f"margin {boundary.margin.label} is met everywhere or nowhere)")
+        if boundary.failed_seeds:
+            text += (f"; {len(boundary.failed_seeds)} seed(s) whose Newton correction failed "
+                     "(listed in failed_seeds)")
         parts.append(text)
     return "; ".join(parts)
 
@@ -117,7 +123,7 @@ def sensitivity_rows(sensitivities) -> list[dict]:
 SENSITIVITY_COLUMNS = (("parameter", None), ("value", "unit of p"), ("unit", None),
                        ("dkappa_hat_dp", "1/unit"), ("dkappa_nm_per_rad_dp", "N m/rad/unit"),
                        ("elasticity", "1"), ("scale", "unit"), ("scale_note", None),
-                       ("finite_difference", "1/unit"))
+                       ("finite_difference", "1/unit"), ("finite_difference_note", None))
 
 
 def sensitivity_text(header: str, sensitivities) -> str:
@@ -125,7 +131,8 @@ def sensitivity_text(header: str, sensitivities) -> str:
              f"{'dkappa_hat/dp':>14} {'dkappa/dp [N m/rad per unit]':>28} {'elasticity':>10} "
              f"{'FD check':>14}"]
     for rank, s in enumerate(sensitivities, start=1):
-        fd = "" if s.finite_difference is None else f"{s.finite_difference:14.6g}"
+        fd = (f"(none: {s.finite_difference_note})" if s.finite_difference is None else
+              f"{s.finite_difference:14.6g}")
         lines.append(f"{rank:>4} {s.parameter:<28} {s.value:10.4g} {s.unit:<7} "
                      f"{s.dkappa_hat_dp:14.6g} {s.dkappa_nm_per_rad_dp:28.6g} "
                      f"{s.elasticity:10.4g} {fd}")

@@ -2,7 +2,8 @@
 
 Each query scans one axis of the box on a fine log grid (1/40 decade by default), finds
 where the requirement changes between "met" and "broken", and refines each change by
-Newton on the eigenvalue that sets it to |g| <= 1e-10 (1/s for a decay margin).  "Met"
+Newton on the eigenvalue that sets it to |g| <= 1e-10 (1/s for a decay margin; more where
+the eigenvalues' rounding is larger, :meth:`~iadsim.design.spectrum.Margin.tolerance`).  "Met"
 means: the least-damped oscillatory pitch mode meets the margin and there is no
 divergence: no more positive real roots than at the stiff end of the box (kappa_hat at its
 upper edge, the same eta_hat), where the pair moves as one statically stable body (a
@@ -36,6 +37,7 @@ class Crossing:
     omega_rad_s: float
     reference: str
     residual: float
+    note: str = ""  # how it was found where Newton did not converge ("" when it did)
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -125,13 +127,32 @@ def _baseline(affine, box: Box, eta_hat: float) -> int:
     return spectrum(affine, box.kappa_hat[1], eta_hat).positive_real_roots()
 
 
+#: Newton steps at most before a root counts as not found (quadratic convergence from a
+#: bracket of 1/40 decade needs ~5).
+NEWTON_STEPS = 30
+
+
+def _rounding_step(log_k: float) -> float:
+    """The smallest meaningful step in log10 kappa_hat: a few ulp of log_k itself."""
+    return 8.0 * np.finfo(float).eps * max(1.0, abs(log_k))
+
+
 def _newton_kappa(affine, rule: Margin, eta_hat: float, log_k: float, eigenvalue: complex,
-                  static: bool, polish: bool = False) -> tuple[float, complex, float] | None:
+                  static: bool, polish: bool = False
+                  ) -> tuple[tuple[float, complex, float] | None, str]:
     """Solve g(kappa_hat) = 0 at fixed eta_hat for the eigenvalue nearest ``eigenvalue``.
 
-    ``polish``: after |g| <= tolerance, keep stepping until the step is below 1e-13
-    decade (for finite differences of the root)."""
-    for _ in range(30):
+    Returns ``((log10 kappa_hat, eigenvalue, g), "")``, or ``(None, reason)`` when no root
+    was found.
+
+    ``polish`` (for finite differences of the root): after |g| <= tolerance, go on while
+    Newton's steps still shrink quadratically; stop at the first step that is not below half
+    the one before (g is then at its rounding floor, which depends on the LAPACK kernels that
+    computed the eigenvalues) or that is below a few ulp of log10 kappa_hat.  No absolute
+    floor on the step: under OpenBLAS's Haswell kernels the eigenvalues' rounding never let
+    a step fall below 1e-13 decade, the rule this replaces."""
+    previous = math.inf
+    for _ in range(NEWTON_STEPS):
         point = spectrum(affine, 10.0 ** log_k, eta_hat)
         index = point.nearest(eigenvalue, upper_half=not static)
         value = complex(point.values[index])
@@ -139,13 +160,19 @@ def _newton_kappa(affine, rule: Margin, eta_hat: float, log_k: float, eigenvalue
         d_k, _ = log_gradient(affine, point, index)
         slope = rule.excess_derivative(value, d_k)
         if slope == 0.0 or not math.isfinite(slope):
-            return None
+            return None, (f"dg/dlog10(kappa_hat) is {slope:g} at kappa_hat = "
+                          f"{10.0 ** log_k:.6g}: not a transversal crossing")
         step = max(-0.25, min(0.25, -g / slope))
-        if abs(g) <= rule.tolerance and (not polish or abs(step) < 1e-13):
-            return log_k, value, g
+        tolerance = point.tolerance(rule, index)
+        if abs(g) <= tolerance and (
+                not polish or abs(step) <= _rounding_step(log_k)
+                or abs(step) > 0.5 * previous):
+            return (log_k, value, g), ""
+        previous = abs(step)
         log_k += step
         eigenvalue = value + d_k * step
-    return None
+    return None, (f"Newton did not converge in {NEWTON_STEPS} steps (|g| = {abs(g):.3g}, "
+                  f"last step {abs(step):.3g} decade, tolerance {tolerance:g})")
 
 
 def _bisect_status(affine, margin, eta_hat, lo: float, hi: float, cause: str, baseline: int):
@@ -176,16 +203,25 @@ def _refine(affine, margin, eta_hat, lo, hi, before, after, baseline) -> Crossin
     else:
         index = point.least_damped(margin)
         rule = margin
-    solved = _newton_kappa(affine, rule, eta_hat, x, complex(point.values[index]),
-                           cause == "static") if index is not None else None
-    if solved is None or not lo - 1e-9 <= solved[0] <= hi + 1e-9:
+    note = ""
+    if index is None:
+        solved, note = None, "no oscillatory mode at the crossing: the bisection midpoint"
+    else:
+        solved, reason = _newton_kappa(affine, rule, eta_hat, x, complex(point.values[index]),
+                                       cause == "static")
+        if solved is not None and not lo - 1e-9 <= solved[0] <= hi + 1e-9:
+            solved, reason = None, (f"Newton left the bracket (log10 kappa_hat "
+                                    f"{solved[0]:.6g} outside {lo:.6g}...{hi:.6g})")
+        if solved is None:
+            note = f"the bisection midpoint (to 2e-14 decade): {reason}"
+    if solved is None:
         value = complex(point.values[index]) if index is not None else complex(math.nan)
         solved = (x, value, rule.excess(value) if index is not None else math.nan)
     log_k, value, g = solved
     return Crossing(kappa_hat=float(10.0 ** log_k), eta_hat=eta_hat, cause=cause,
                     becomes="met" if after[0] else "broken", decay_per_s=float(value.real),
                     omega_rad_s=abs(float(value.imag)), reference=affine.label,
-                    residual=float(g))
+                    residual=float(g), note=note)
 
 
 def _scan_grid(low: float, high: float) -> np.ndarray:

@@ -50,7 +50,9 @@ class Sensitivity:
 
     ``elasticity`` = (scale / kappa_hat) d kappa_hat / dp: the relative move of the
     boundary per relative change of p, where scale is |p|, or for a parameter whose value
-    is 0 a stated scale (``scale_note``).
+    is 0 a stated scale (``scale_note``).  ``finite_difference`` is the check by re-solved
+    boundaries, None only with the reason in ``finite_difference_note`` (or when no check
+    was asked for).
     """
 
     parameter: str
@@ -62,6 +64,7 @@ class Sensitivity:
     scale: float
     scale_note: str
     finite_difference: float | None = None
+    finite_difference_note: str = ""
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
@@ -122,6 +125,19 @@ def _excess(rule, affine, kappa_hat, eta_hat, eigenvalue, static):
     return rule.excess(complex(point.values[index]))
 
 
+def _finite_difference(rule, affines, eta_hat, kappa_hat, eigenvalue, static, delta):
+    """(d kappa_hat / dp from the boundaries re-solved at p + delta and p - delta, "") or
+    (None, why a root was not found)."""
+    roots = []
+    for affine in affines:
+        root, reason = _newton_kappa(affine, rule, eta_hat, math.log10(kappa_hat), eigenvalue,
+                                     static, polish=True)
+        if root is None:
+            return None, f"boundary at {affine.label}: {reason}"
+        roots.append(10.0 ** root[0])
+    return (roots[0] - roots[1]) / (2.0 * delta), ""
+
+
 def boundary_sensitivities(vehicle, environment, case, reference_state, crossing, margin,
                            parameters=None, check: bool = True) -> list[Sensitivity]:
     """Ranked d kappa_hat/dp at ``crossing`` (a :class:`~iadsim.design.queries.Crossing`).
@@ -145,6 +161,9 @@ def boundary_sensitivities(vehicle, environment, case, reference_state, crossing
     """
     static = crossing.cause == "static"
     rule = STATIC if static else margin
+    if not (math.isfinite(crossing.decay_per_s) and math.isfinite(crossing.omega_rad_s)):
+        raise InputError("crossing", "track an eigenvalue (an oscillatory mode or a real "
+                         "root at the boundary)", crossing.note or crossing.kappa_hat)
     linear = all(isinstance(b.aero, LinearAero) for b in (vehicle.aeroshell, vehicle.iad))
     names = list(parameters) if parameters else [n for n, (_, aero) in PARAMETERS.items()
                                                  if linear or not aero]
@@ -172,13 +191,9 @@ def boundary_sensitivities(vehicle, environment, case, reference_state, crossing
         scale_k = base.stiffness_scale_nm_per_rad
         d_scale = (plus.stiffness_scale_nm_per_rad - minus.stiffness_scale_nm_per_rad) / (
             2.0 * delta)
-        fd = None
-        if check:
-            roots = [_newton_kappa(a, rule, e, math.log10(k), eigenvalue, static, polish=True)
-                     for a in (plus, minus)]
-            if all(r is not None for r in roots):
-                fd = (10.0 ** roots[0][0] - 10.0 ** roots[1][0]) / (2.0 * delta)
+        fd, fd_note = _finite_difference(rule, (plus, minus), e, k, eigenvalue, static,
+                                         delta) if check else (None, "not asked for")
         out.append(Sensitivity(name, parameter_value(vehicle, name), PARAMETERS[name][0],
                                dk_dp, scale_k * dk_dp + k * d_scale, scale * dk_dp / k,
-                               scale, note, fd))
+                               scale, note, fd, fd_note))
     return sorted(out, key=lambda s: -abs(s.elasticity))

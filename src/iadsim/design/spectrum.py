@@ -21,6 +21,10 @@ MARGIN_KINDS = ("decay", "damping-ratio")
 MAX_MARGIN_B_PER_S = 100.0
 #: |Im lambda| below this fraction of the spectral radius is a real (aperiodic) root.
 REAL_TOLERANCE = 1e-10
+#: Newton tolerance on a margin's g (1/s, or of zeta), inside the required 1e-9.
+NEWTON_TOLERANCE = 1e-10
+#: Multiple of eps x the spectral radius below which g is rounding (Margin.tolerance).
+ROUNDING_FACTOR = 64.0
 #: Mode kinds that are not pitch modes of the pair (slow speed and path drift of a flight).
 DRIFT_KINDS = ("speed", "path")
 #: Coordinates of the hinge problem proper: with only these, every mode is a pitch mode.
@@ -68,10 +72,18 @@ class Margin:
             return f"B = {self.value:g} 1/s"
         return f"zeta = {self.value:g}"
 
-    @property
-    def tolerance(self) -> float:
-        """Newton tolerance on g: 1e-10 (1/s, or of zeta), inside the required 1e-9."""
-        return 1e-10
+    def tolerance(self, eigenvalue: complex, radius: float) -> float:
+        """Newton tolerance on g at ``eigenvalue`` of a J of spectral radius ``radius``:
+        1e-10 (1/s, or of zeta), inside the required 1e-9, or g's rounding level where that
+        is larger.  LAPACK's eigenvalues are good to about eps x ||J|| (and change with the
+        kernels that compute them), so no test finer than ROUNDING_FACTOR eps x radius is
+        asked of Re lambda (of Re lambda / |lambda| for zeta): 1e-10 holds up to a radius of
+        ~7e3 1/s, above which the tolerance grows with it (the paper box's corner kappa_hat =
+        1e3, eta_hat = 5 has 8e3; measured rounding of Re lambda there: 7e-13 1/s)."""
+        floor = ROUNDING_FACTOR * np.finfo(float).eps * radius
+        if self.kind == "damping-ratio":
+            floor /= max(abs(eigenvalue), np.finfo(float).tiny)
+        return max(NEWTON_TOLERANCE, floor)
 
     def excess(self, eigenvalue: complex) -> float:
         """g: positive where the mode breaks the requirement."""
@@ -128,6 +140,15 @@ class Spectrum:
         """Number of real roots with positive real part."""
         scale = max(float(np.abs(self.values).max()), 1.0)
         return int(np.sum(self.real_roots() & (self.values.real > REAL_TOLERANCE * scale)))
+
+    @property
+    def radius(self) -> float:
+        """The spectral radius of J [1/s]."""
+        return float(np.abs(self.values).max())
+
+    def tolerance(self, margin: Margin, index: int) -> float:
+        """The Newton tolerance on ``margin``'s g of eigenvalue ``index`` here."""
+        return margin.tolerance(complex(self.values[index]), self.radius)
 
     def nearest(self, eigenvalue: complex, upper_half: bool = True) -> int:
         distance = np.abs(self.values - eigenvalue)
