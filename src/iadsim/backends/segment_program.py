@@ -83,6 +83,18 @@ class _BracketBisection(optx.Bisection):
         return _BisectionState(lower=lower, upper=upper, flip=lower_val > upper_val,
                                error=jnp.array(jnp.inf, f_struct.dtype))
 
+    def terminate(self, fn, y, args, options, state, tags):
+        """optimistix's test (bracket below atol + rtol |t| and |margin| < atol), or a
+        bracket of adjacent floats: a margin in metres (the altitude range) changes by more
+        than atol = 1e-12 between two adjacent times once |dh/dt| ulp(t) > 1e-12 m, so
+        ``|margin| < atol`` alone could never be met there and the root find would end at
+        its step limit, a failed case."""
+        done, result = super().terminate(fn, y, args, options, state, tags)
+        width = jnp.abs(state.lower - state.upper)
+        resolution = 4.0 * jnp.finfo(width.dtype).eps * jnp.maximum(
+            jnp.abs(state.lower), jnp.abs(state.upper))
+        return done | (width <= resolution), result
+
 
 def _event(stop_rules: StopRules):
     """One diffrax event for all stop rules: the largest margin crossing zero upwards.
