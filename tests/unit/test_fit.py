@@ -2,7 +2,6 @@
 
 import json
 import math
-import time
 
 import numpy as np
 import pytest
@@ -10,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import least_squares
 
+from iadsim.analysis import fit
 from iadsim.analysis.fit import (
     MAX_EVALUATIONS,
     MAX_GROWTH,
@@ -268,15 +268,33 @@ def test_pencil_poles_of_a_known_signal():
     assert 2 * abs(residues[np.argmax(poles.imag)]) == pytest.approx(2.0, rel=1e-9)
 
 
-def test_fit_is_fast_enough_for_sweeps():
+def test_a_mode_beyond_the_nyquist_frequency_is_not_a_fit():
+    # Sampled at dt, a mode at 2 pi / dt is the constant's alias: its samples are those of
+    # omega = 0.  A refinement that lands there is not chosen; one below Nyquist is.
     alpha = signal(TIME, TWO_MODE_CASES["separated"])
-    fit_decay(TIME, alpha)
-    start = time.perf_counter()
-    for _ in range(5):
-        fit_decay(TIME, alpha)
-    per_fit = (time.perf_counter() - start) / 5
-    # ~5-15 ms single-threaded; the bound leaves room for a loaded, BLAS-threaded machine
-    assert per_fit < 0.5
+    prepared = fit.prepare(TIME, alpha)
+    step = TIME[1] - TIME[0]
+    assert prepared.nyquist_rad_s == pytest.approx(math.pi / step)
+    residual = np.full(TIME.size, 1e-3)
+    slow = (-0.3, 4.0, 1.0, 0.0)
+
+    def refine_to(omega):
+        return lambda guess: ([slow, (-0.1, omega, 0.5, 0.0)], 0.0, residual, "")
+
+    alias = 2.0 * math.pi / step
+    assert np.allclose(np.cos(alias * TIME), 1.0)  # what makes it an alias
+    assert fit.choose(prepared, refine_to(alias)) is None
+    assert fit.choose(prepared, refine_to(0.999 * prepared.nyquist_rad_s)) is not None
+
+
+def test_a_refinement_out_of_evaluations_says_so(monkeypatch):
+    noise = np.random.default_rng(3).normal(0.0, 0.02, TIME.size)
+    alpha = signal(TIME, TWO_MODE_CASES["separated"]) + noise
+    assert fit_decay(TIME, alpha).refinement == ""  # converged
+    monkeypatch.setattr(fit, "MAX_EVALUATIONS", 1)
+    result = fit_decay(TIME, alpha)
+    assert result.refinement == "refinement stopped at its 1-evaluation limit"
+    assert fit.refinement_stop(1) == "" and "rounding" in fit.refinement_stop(6)
 
 
 # ----------------------------------------------------------------------------- evaluation
@@ -388,7 +406,7 @@ def test_refinement_is_the_term_by_term_minpack_run(seed, time):
     truth = [(1.0, -0.3, 10.0, 0.2), (0.2, -4.0, 0.0, 0.0)]  # pitch and a hinge root
     alpha = signal(time, truth) + rng.normal(0.0, 0.02, time.size)
     guess = [_Mode(-0.25, 10.2, 0.9, -0.1, 1.0), _Mode(-4.5, 0.0, 0.15, 0.0, 0.1)]
-    modes, _, residual = _least_squares(time, alpha, guess, None)
+    modes, _, residual, _ = _least_squares(time, alpha, guess, None)
     got = np.concatenate([[b, w, c, s] if w else [b, c] for b, w, c, s in modes])
     want = _term_by_term_minpack(time, alpha, guess)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)

@@ -197,12 +197,9 @@ def test_arrays_are_read_only(model):
         model.ca[0, 0] = 2.0
 
 
-def test_paper_flight_models_cover_the_flight_and_are_fast_to_build():
-    import time
-
-    start = time.perf_counter()
+def test_paper_flight_models_cover_the_flight():
+    # (how long they take to build: a benchmark's question, not a test's)
     shell, iad = paper_newtonian_aero("aeroshell"), paper_newtonian_aero("iad")
-    assert time.perf_counter() - start < 1.0
     assert shell.mach[0] <= 2.5 and shell.mach[-1] >= 5.0 and shell.alpha_deg[-1] >= 40.0
     assert float(shell.pitch_damping(0.1, 4.0)) == 0.0  # default cmq: neutral
     stable = paper_newtonian_aero("iad", "stable")

@@ -50,8 +50,8 @@ def _minpack(item: Prepared, guess):
 
 
 def _refine_batch(items: list[Prepared]) -> list[list]:
-    """Per record, the refinement of each of its guesses ((modes, offset, residual) or
-    None), all guesses of all records in one :func:`iadsim.analysis.lmder.lmder`."""
+    """Per record, the refinement of each of its guesses ((modes, offset, residual, how it
+    ended) or None), all guesses of all records in one :func:`iadsim.analysis.lmder.lmder`."""
     owners, records, kinds, starts = [], [], [], []
     for record, item in enumerate(items):
         for index, guess in enumerate(item.guesses):
@@ -76,7 +76,9 @@ def _refine_batch(items: list[Prepared]) -> list[list]:
         modes = [tuple(float(v) for v in mode)
                  for mode in reference._unpack(problems.params(p, x[p]), kinds[p])]
         residual = problems.full_residual(p, *evaluation.residual(p))
-        refined[record][index] = (modes, 0.0, residual)
+        stop = ("refinement stopped at its last accepted point (rank-deficient Jacobian)"
+                if info[p] == lmder.RANK_DEFICIENT else reference.refinement_stop(int(info[p])))
+        refined[record][index] = (modes, 0.0, residual, stop)
     return refined
 
 

@@ -103,6 +103,10 @@ class FitResult:
         Fitted constant term [deg] (0 unless ``fit_decay(..., offset=True)``).
     rmse_deg
         Root-mean-square residual [deg].
+    refinement
+        How the chosen refinement ended where it did not converge by MINPACK's tests ("":
+        it did; :func:`refinement_stop`).  A fit that ran out of evaluations keeps the
+        paper's acceptance by R^2, and says so here.
     """
 
     b1_per_s: float
@@ -120,6 +124,7 @@ class FitResult:
     n_modes: int
     offset_deg: float = 0.0
     rmse_deg: float = math.nan
+    refinement: str = ""
 
     @property
     def omega_long_rad_s(self) -> float:
@@ -410,10 +415,22 @@ def start_vector(guess: list[_Mode]) -> tuple[tuple[bool, ...], np.ndarray]:
     return kinds, np.asarray(params, float)
 
 
+def refinement_stop(info: int) -> str:
+    """What ended a refinement, from MINPACK's ``info`` (1-8): "" for convergence (1-4)."""
+    if 1 <= info <= 4:
+        return ""
+    if info == 5:
+        return f"refinement stopped at its {MAX_EVALUATIONS}-evaluation limit"
+    if 6 <= info <= 8:
+        return (f"refinement stopped where its tolerances are below rounding (MINPACK info "
+                f"{info})")
+    return f"refinement ended with MINPACK info {info}"
+
+
 def _least_squares(time, signal, start: list[_Mode], constant: float | None,
                    samples: _Samples | None = None):
     """Refine the starting modes (and the offset from ``constant``, None: no offset term);
-    returns (modes as (b, w, c, s), offset, residual).
+    returns (modes as (b, w, c, s), offset, residual, :func:`refinement_stop`).
 
     MINPACK's lmder (``scipy.optimize.leastsq``, the routine ``least_squares(method="lm",
     x_scale="jac")`` calls, without that wrapper's per-evaluation copies and checks).
@@ -428,11 +445,11 @@ def _least_squares(time, signal, start: list[_Mode], constant: float | None,
     with np.errstate(over="ignore", invalid="ignore"):
         if not np.all(np.isfinite(model.residual(x0))):
             raise ValueError("Residuals are not finite in the initial point.")
-        x, _, info, _, _ = leastsq(model.residual, x0, Dfun=model.jacobian_rows,
-                                   full_output=True, col_deriv=True, ftol=TOLERANCE,
-                                   xtol=TOLERANCE, gtol=TOLERANCE, maxfev=MAX_EVALUATIONS)
+        x, _, info, _, code = leastsq(model.residual, x0, Dfun=model.jacobian_rows,
+                                      full_output=True, col_deriv=True, ftol=TOLERANCE,
+                                      xtol=TOLERANCE, gtol=TOLERANCE, maxfev=MAX_EVALUATIONS)
     modes = [tuple(float(v) for v in mode) for mode in _unpack(x, kinds)]
-    return modes, (float(x[-1]) if offset else 0.0), info["fvec"]
+    return modes, (float(x[-1]) if offset else 0.0), info["fvec"], refinement_stop(int(code))
 
 
 # ----------------------------------------------------------------------------- public
@@ -510,6 +527,7 @@ class Prepared:
     resolution: float
     constant: float | None
     guesses: list
+    nyquist_rad_s: float
 
     @property
     def duration(self) -> float:
@@ -543,7 +561,7 @@ def prepare(time_s, alpha_deg, offset: bool = False) -> Prepared | FitResult:
     if not start:
         return _rejected("matrix pencil found no signal poles")
     return Prepared(local, unit, scale, t0, resolution, constant,
-                    _guesses(start, resolution))
+                    _guesses(start, resolution), math.pi / step)
 
 
 def finish(prepared: Prepared, best, r2_threshold: float) -> FitResult:
@@ -589,9 +607,12 @@ def _guesses(start: list[_Mode], resolution: float) -> list[list[_Mode]]:
 def choose(prepared: Prepared, refine):
     """The least residual among the refinements (``refine(guess)``: (modes, offset,
     residual) or None when it failed) of the guesses that are not degenerate, trying them
-    in order and stopping at an exact two-mode fit.
+    in order and stopping at an exact two-mode fit.  A refinement with a mode at or beyond
+    the Nyquist frequency pi / dt of the samples is not a fit: sampled at dt, a mode at
+    2 pi / dt is a constant (seen on 6 cells of Fig 7a and 9 of Fig 7b before this rule).
 
-    Returns (modes, offset, R^2, SS_res) or None when every refinement failed.
+    Returns (modes, offset, R^2, SS_res, how the refinement ended) or None when every
+    refinement failed.
     """
     signal, resolution = prepared.signal, prepared.resolution
     duration = prepared.duration
@@ -601,14 +622,16 @@ def choose(prepared: Prepared, refine):
         refined = refine(guess)
         if refined is None:
             continue
-        modes, fitted_constant, residual = refined
+        modes, fitted_constant, residual, stop = refined
         ss_res = float(residual @ residual)
         if not (math.isfinite(ss_res) and all(math.isfinite(v) for m in modes for v in m)):
             continue
         if len(guess) == 2 and _degenerate(modes, duration, resolution):
             continue
+        if any(abs(mode[1]) >= prepared.nyquist_rad_s for mode in modes):
+            continue  # an alias (at 2 pi x the sample rate: of omega = 0), not a mode
         if best is None or ss_res < best[3]:
-            best = (modes, fitted_constant, 1.0 - ss_res / total_ss, ss_res)
+            best = (modes, fitted_constant, 1.0 - ss_res / total_ss, ss_res, stop)
         if len(guess) == 2 and best[2] > 1.0 - 1e-12:
             break  # exact two-mode fit: nothing to gain from other starts
     return best
@@ -629,7 +652,7 @@ def is_oscillatory(b_per_s: float, omega_rad_s: float, duration_s: float) -> boo
     return omega_rad_s * visible >= MIN_HALF_CYCLES * math.pi
 
 
-def _result(modes, constant, r2, ss_res, *, scale, t0, duration, samples, r2_threshold
+def _result(modes, constant, r2, ss_res, stop, *, scale, t0, duration, samples, r2_threshold
             ) -> FitResult:
     """The FitResult of refined modes (unit signal, local time) in the caller's units."""
     reported = []
@@ -656,5 +679,5 @@ def _result(modes, constant, r2, ss_res, *, scale, t0, duration, samples, r2_thr
         b2_per_s=b2, omega2_rad_s=w2, a2=a2, phi2=p2,
         b_long_per_s=b_long, r2=float(r2), accepted=reason == "", reason=reason,
         n_modes=len(reported), offset_deg=scale * constant,
-        rmse_deg=scale * math.sqrt(ss_res / samples),
+        rmse_deg=scale * math.sqrt(ss_res / samples), refinement=stop,
     )

@@ -132,6 +132,7 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
             out[name][row] = getattr(fit, name)
         out["fit_accepted"][row] = bool(fit.accepted)
         out["fit_reason"][row] = fit.reason
+        out["fit_refinement"][row] = fit.refinement
     if time_s.size >= 3:
         regime = classify_regime(time_s, alpha_deg, termination)
         out["regime"][row] = regime.regime
