@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run quick simulate test chromium lint clean
+.PHONY: run quick simulate test test-portable chromium lint clean
 
 # Python writes the bytecode of what it imports into .venv and the checkout's __pycache__
 # folders, even where PYTHONDONTWRITEBYTECODE is set: else every process (each sweep worker,
@@ -39,8 +39,22 @@ simulate: $(STAMP)
 chromium:
 	command -v chromium >/dev/null || (apt-get update -qq && apt-get install -y -qq chromium)
 
+# The suite, then its physics (tests/validation) again under numeric kernels that are not
+# this machine's: another OpenBLAS core type and XLA's CPU code one instruction set lower
+# (tools/other_kernels.py says which it chose).  Kernels round differently, and the answers
+# must not depend on the machine's.
+PYTEST := env OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadfile -q
+OTHER_KERNELS := $(BIN)/python tools/other_kernels.py
+
 test: $(STAMP) chromium
-	OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest -n 2 --dist loadfile -q
+	$(PYTEST)
+	$(OTHER_KERNELS) -- $(PYTEST) tests/validation
+
+# The whole suite under each of the other kernel settings, one at a time.
+test-portable: $(STAMP) chromium
+	$(PYTEST)
+	$(OTHER_KERNELS) --blas -- $(PYTEST)
+	$(OTHER_KERNELS) --xla -- $(PYTEST)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests

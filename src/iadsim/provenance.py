@@ -1,5 +1,8 @@
 """What produced a stored result: the package version, a hash of its source files, and a
-content digest of the inputs.  Keys of the program cache and of stored single runs."""
+content digest of the inputs (keys of the program cache and of stored single runs), and the
+numeric kernels that rounded it (:func:`numeric_kernels`: OpenBLAS's core type, XLA's CPU
+instruction set), which a report names so that a difference between machines can be
+explained."""
 
 from __future__ import annotations
 
@@ -7,6 +10,8 @@ import dataclasses
 import functools
 import hashlib
 import math
+import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -70,4 +75,56 @@ def inputs_digest(*inputs) -> str:
     return digest.hexdigest()
 
 
-__all__ = ["inputs_digest", "source_digest"]
+#: XLA's CPU instruction sets, lowest first, as ``--xla_cpu_max_isa`` names them, each with
+#: the /proc/cpuinfo flag that a CPU needs for it (XLA's own cpu_info.cc).
+XLA_ISAS = (("SSE4_2", "sse4_2"), ("AVX", "avx"), ("AVX2", "avx2"), ("AVX512", "avx512f"))
+
+
+def cpu_flags() -> frozenset:
+    """The CPU's feature flags (Linux /proc/cpuinfo; empty elsewhere)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return frozenset()
+    match = re.search(r"^flags\s*:(.*)$", text, re.MULTILINE)
+    return frozenset(match.group(1).split()) if match else frozenset()
+
+
+def xla_isa(flags: frozenset | None = None) -> str:
+    """The instruction set XLA's CPU code may use here: the CPU's best, lowered by
+    ``--xla_cpu_max_isa`` in ``XLA_FLAGS`` ("unknown" without /proc/cpuinfo)."""
+    flags = cpu_flags() if flags is None else flags
+    names = [name for name, flag in XLA_ISAS]
+    best = max((i for i, (_, flag) in enumerate(XLA_ISAS) if flag in flags), default=None)
+    if best is None:
+        return "unknown"
+    limit = re.search(r"--xla_cpu_max_isa=(\w+)", os.environ.get("XLA_FLAGS", ""))
+    if limit and limit.group(1).upper() in names:
+        best = min(best, names.index(limit.group(1).upper()))
+    return names[best]
+
+
+def blas_kernels() -> str:
+    """BLAS library, version and the core type whose kernels it runs ("OpenBLAS 0.3.31,
+    Haswell kernels"), from threadpoolctl (numpy's BLAS, loaded if it was not)."""
+    import numpy.linalg  # noqa: F401 -- loads the BLAS that threadpoolctl reports
+    from threadpoolctl import threadpool_info
+
+    blas = [pool for pool in threadpool_info() if pool.get("user_api") == "blas"]
+    if not blas:
+        return "unknown"
+    pool = blas[0]
+    name = {"openblas": "OpenBLAS", "mkl": "MKL", "blis": "BLIS"}.get(
+        pool.get("internal_api", ""), pool.get("internal_api", "BLAS"))
+    core = pool.get("architecture")
+    forced = " (forced by OPENBLAS_CORETYPE)" if os.environ.get("OPENBLAS_CORETYPE") else ""
+    return f"{name} {pool.get('version', '')}" + (f", {core} kernels{forced}" if core else "")
+
+
+def numeric_kernels() -> dict:
+    """{"blas": ..., "xla_cpu_isa": ...}: the kernels whose rounding a result carries."""
+    return {"blas": blas_kernels(), "xla_cpu_isa": xla_isa()}
+
+
+__all__ = ["blas_kernels", "cpu_flags", "inputs_digest", "numeric_kernels", "source_digest",
+           "xla_isa"]

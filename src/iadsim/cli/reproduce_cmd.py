@@ -20,6 +20,9 @@ def register(commands) -> None:
                         help="points of each map: N x N, or NK kappa_hat x NE eta_hat "
                              "(default 32; e.g. 64 for smoother contours, four times "
                              "the cases)")
+    parser.add_argument("--fit", action="store_true",
+                        help="also fit eq 28 to every free-flight cell (off by default: a "
+                             "free flight is a chirp that eq 28 cannot represent)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bars")
     parser.add_argument("--solver-option", action="append", default=[], metavar="NAME=VALUE",
                         help="a setting of the map sweeps' batched solver "
@@ -76,7 +79,8 @@ def run(args) -> int:
                          args.grid)
     result = reproduce(args.output, quick=args.quick, show_progress=not args.no_progress,
                        solver=solver_options(args.solver_option),
-                       grid=None if args.grid is None else grid_option(args.grid))
+                       grid=None if args.grid is None else grid_option(args.grid),
+                       free_flight_fit=args.fit)
     held = sum(c.reproduced for c in result.claims)
     print(f"{held} of {len(result.claims)} claims reproduced; wall time "
           f"{result.wall_time_s:.0f} s")

@@ -11,7 +11,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from iadsim import __version__
+from iadsim import __version__, provenance
 from iadsim.errors import InputError
 from iadsim.explorer import page as explorer_page
 from iadsim.reproduce import cases, claims, maps, report
@@ -83,7 +83,24 @@ def _claims_section(verdicts) -> report.Section:
         [(["claim", "where", "evidence", "verdict", "why"], [c.row() for c in verdicts])])
 
 
-def _about_section(grid: maps.Grid, grid_name: str, wall_s: float) -> report.Section:
+def _kernels_paragraph(results: dict) -> str:
+    """The numeric kernels of this process and of each map (a map read back from an
+    earlier run carries that run's)."""
+    here = (provenance.blas_kernels(), provenance.xla_isa())
+    text = (f"Numeric kernels: BLAS {here[0]}; XLA CPU code up to {here[1]} (a result's last "
+            "bits depend on them; docs/sweeps.md says which numbers can differ between "
+            "machines).")
+    other = {name: (dataset.attrs.get("blas_kernels", "unknown"),
+                    dataset.attrs.get("xla_cpu_isa", "unknown"))
+             for name, (dataset, _) in results.items()}
+    other = {name: kernels for name, kernels in other.items() if kernels != here}
+    for name, (blas, isa) in other.items():
+        text += f" The map {name} was computed earlier under BLAS {blas}, XLA up to {isa}."
+    return text
+
+
+def _about_section(grid: maps.Grid, grid_name: str, wall_s: float,
+                   results: dict) -> report.Section:
     return report.Section(
         "About this run",
         [f"iadsim {__version__}; {grid_name} grid "
@@ -92,12 +109,14 @@ def _about_section(grid: maps.Grid, grid_name: str, wall_s: float) -> report.Sec
          "decimated alpha(t) and Delta theta(t) per cell), the named runs as CSV. In "
          "report.html every map is interactive: hover a cell for its values, click it for "
          "its time history, switch the colour between fitted B, linearised B and regime, "
-         "zoom and pan; the static PNG figures follow each map, folded."])
+         "zoom and pan; the static PNG figures follow each map, folded.",
+         _kernels_paragraph(results)])
 
 
 def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
               show_progress: bool = True, solver=None,
-              workers: int | None = None, grid: maps.Grid | None = None) -> Reproduction:
+              workers: int | None = None, grid: maps.Grid | None = None,
+              free_flight_fit: bool = False) -> Reproduction:
     """Regenerate the paper's results into ``root``.
 
     Parameters
@@ -118,6 +137,9 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     grid
         The maps' points (:class:`iadsim.reproduce.maps.Grid`) instead of ``quick``'s or
         the full grid, e.g. ``Grid(64, 64)`` for smoother contours (four times the cases).
+    free_flight_fit
+        Also run the eq-28 fit in the free-flight maps (:func:`iadsim.reproduce.maps.sweep_spec`
+        says why they do not by default).
     """
     started = time.perf_counter()
     if grid is not None and quick:
@@ -129,8 +151,8 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     with stored_runs(root / "data" / "runs"):  # a rerun reads its single runs back
         single_runs = _Started(lambda: _single_run_sections(root))
     try:
-        results = maps.compute(root, grid, show_progress,
-                               workers=workers, threads=quick, solver=solver)
+        results = maps.compute(root, grid, show_progress, workers=workers, threads=quick,
+                               solver=solver, free_flight_fit=free_flight_fit)
     except KeyboardInterrupt:
         raise
     except BaseException:
@@ -142,8 +164,8 @@ def reproduce(root: Path | str = "out/reproduce", quick: bool = False,
     verdicts = claims.evaluate(map_data, runs, validation_table)
     wall = time.perf_counter() - started
     name = "quick" if quick else "full" if grid == maps.FULL else "custom"
-    sections = [_about_section(grid, name, wall), _claims_section(verdicts), table2, validation,
-                *map_sections[:2], time_histories, moments, map_sections[2],
+    sections = [_about_section(grid, name, wall, results), _claims_section(verdicts), table2,
+                validation, *map_sections[:2], time_histories, moments, map_sections[2],
                 fig6_section(root, map_data)]
     markdown, page = report.write(root, "iadsim: reproduction of the aeroshell-IAD paper",
                                   sections, explorer_page.scripts(maps.payloads(results)))

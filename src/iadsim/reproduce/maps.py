@@ -61,15 +61,23 @@ SWEEPS = {
 ROWS, COLUMNS = "interface.eta_hat", "interface.kappa_hat"
 
 
-def sweep_spec(name: str, grid: Grid, solver=None):
+def sweep_spec(name: str, grid: Grid, solver=None, free_flight_fit: bool = False):
     """The spec of sweep ``name``; ``solver``: :class:`iadsim.backends.BackendOptions`
-    (default: the backend's defaults)."""
+    (default: the backend's defaults).
+
+    Only Fig 6 (constant velocity) runs the eq-28 fit, the paper's method there, where
+    rounding moves no cell (``benchmarks/bench_fit_sensitivity.py``).  A free flight is a
+    chirp that eq 28's constant-coefficient modes cannot represent: the whole-record fit was
+    accepted at 22-52 % of the free-flight cells, and rounding alone decided it at 2.7-5.7 %
+    of them, so the free-flight maps classify regimes from the amplitude measure only, unless
+    ``free_flight_fit`` (``iadsim reproduce --fit``)."""
     case, fixed = SWEEPS[name]
     axes = (Axis.log(ROWS, *ETA_HAT_RANGE, grid.n_eta),
             Axis.log(COLUMNS, *KAPPA_HAT_RANGE, grid.n_kappa))
-    if solver is None:
-        return SweepSpec.of_preset(case, fixed, axes=axes)
-    return SweepSpec.of_preset(case, fixed, axes=axes, solver=solver)
+    options = {"axes": axes, "fit": case == "constant-velocity" or free_flight_fit}
+    if solver is not None:
+        options["solver"] = solver
+    return SweepSpec.of_preset(case, fixed, **options)
 
 
 #: Maps in flight at once on a pool: while one map's last chunks run, the next map is
@@ -80,7 +88,8 @@ MAPS_IN_FLIGHT = 2
 
 
 def compute(root: Path, grid: Grid, show_progress: bool = True,
-            workers: int | None = None, solver=None, threads: bool = False) -> dict:
+            workers: int | None = None, solver=None, threads: bool = False,
+            free_flight_fit: bool = False) -> dict:
     """Run (or resume) every sweep; returns name -> (dataset, summary).
 
     All sweeps run in one pool of worker processes (``workers``; default one per core;
@@ -91,7 +100,7 @@ def compute(root: Path, grid: Grid, show_progress: bool = True,
     pool, :data:`MAPS_IN_FLIGHT` maps are run at once (a thread of this process each), so
     the workers never wait for a map to be planned or written; in this process (``workers``
     1) one after the other.  ``solver`` overrides the sweeps'
-    :class:`iadsim.backends.BackendOptions`."""
+    :class:`iadsim.backends.BackendOptions`; ``free_flight_fit``: see :func:`sweep_spec`."""
     runner = (ThreadRunner(default_workers()) if threads and workers is None else
               make_runner(workers))
     bars = {name: tqdm(total=0, desc=name, unit="case", disable=not show_progress,
@@ -107,7 +116,8 @@ def compute(root: Path, grid: Grid, show_progress: bool = True,
             bar.refresh()
 
         try:
-            return run_sweep(sweep_spec(name, grid, solver), root / "data" / f"{name}.nc",
+            return run_sweep(sweep_spec(name, grid, solver, free_flight_fit),
+                             root / "data" / f"{name}.nc",
                              progress=progress, runner=runner)
         finally:
             bar.close()

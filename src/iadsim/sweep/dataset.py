@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from iadsim import __version__
+from iadsim import __version__, provenance
 from iadsim.sweep.spec import SweepSpec, parameter_attributes
 
 #: Per-case result variables: name -> (kind, units or None, long name).  kind: 'f' float,
@@ -33,6 +33,8 @@ RESULTS = {
     "r2": ("f", "1", "coefficient of determination of the eq-28 fit"),
     "fit_accepted": ("b", None, "fit counts (R^2 > 0.99 and an oscillatory mode found)"),
     "fit_reason": ("s", None, "why the fit does not count ('' when accepted)"),
+    "fit_refinement": ("s", None, "how the fit's refinement ended where it did not converge "
+                       "('' when it did)"),
     "linear_decay_per_s": ("f", "1/s", "Re(lambda) of the linearised mode matching the fitted "
                            "omega (aeroshell-pitch mode when there is no fitted omega)"),
     "linear_omega_rad_s": ("f", "rad/s", "|Im(lambda)| of that linearised mode"),
@@ -166,6 +168,10 @@ def global_attributes(spec: SweepSpec, base_config: dict) -> dict:
         "base_config_json": json.dumps(base_config, sort_keys=True, default=str),
         "dimensions": ", ".join(spec.dims),
         "Conventions": "CF-1.8",
+        # The kernels that rounded it (of the assembling process; the workers inherit its
+        # environment): a sweep's last bits depend on them (docs/sweeps.md).
+        "blas_kernels": provenance.blas_kernels(),
+        "xla_cpu_isa": provenance.xla_isa(),
     }
 
 
