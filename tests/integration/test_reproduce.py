@@ -1,7 +1,8 @@
 """``iadsim reproduce --quick`` end to end: the report references only real PNG files,
-every claim row carries evidence, a verdict and its reason, the exit status follows the
-verdicts, every map of report.html is interactive in a real browser, and a reproduction
-whose sweeps all fail leaves the map claims undetermined."""
+every claim row carries evidence, a verdict and its reason, each claim comes out as expected
+on the quick grid and the exit status follows the verdicts, every map of report.html is
+interactive in a real browser, and a reproduction whose sweeps all fail leaves the map claims
+undetermined."""
 
 import json
 import re
@@ -22,6 +23,36 @@ REASON_START = {"reproduced": "holds: ", "not reproduced": "fails: ",
                 "undetermined": ("too few valid: ", "failed cells")}
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+#: The verdict of every claim on the quick grid (6 x 5; iadsim.reproduce.maps.QUICK).
+QUICK_VERDICTS = {
+    "stiff_constant_velocity": "reproduced",
+    "stiff_free_flight": "reproduced",
+    "stiff_bodies_move_together": "reproduced",
+    "moderate_stable": "reproduced",
+    # Undetermined on the quick grid: at the stiffness of Figs 9-10 (1 <= kappa_hat <= 10)
+    # it has one column (3.98) and, with eta_hat <= 0.1, one row (0.05): 1 cell, fewer than
+    # MIN_VALID_CELLS (3).  The default 32 x 32 grid has 25 there.
+    "low_damping_destabilises": "undetermined",
+    "soft_diverges_in_free_flight_only": "reproduced",
+    "stable_cmq_removes_instability": "reproduced",
+    "unstable_cmq_lowers_boundary": "reproduced",
+    "divergence_boundary_unchanged": "reproduced",
+    "gravity_negligible": "reproduced",
+    "validation_identical": "reproduced",
+}
+#: What the quick grid's evidence says where it is small (the cells of both moderate
+#: claims agree; it is their count that leaves low_damping_destabilises undetermined).
+QUICK_EVIDENCE = {
+    "moderate_stable": ("4 of 4 accepted constant-velocity cells have B < 0",
+                        "4 of 4 free-flight cells are stable"),
+    "low_damping_destabilises": ("kappa_hat 3, eta_hat 0.05: dynamically-unstable",
+                                 "1 of 1 free-flight cells are dynamically unstable"),
+}
+QUICK_REASON = {
+    "low_damping_destabilises": "too few valid: free-flight cells with 1 <= kappa_hat <= 10, "
+                                "eta_hat <= 0.1: 1, fewer than the 3 needed",
+}
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +106,21 @@ def test_every_claim_has_evidence_a_verdict_and_a_reason(quick_run, capsys):
     # the exit code says whether every claim reproduced
     failing = [c["name"] for c in claims if c["verdict"] != "reproduced"]
     assert exit_code == (1 if failing else 0)
+
+
+def test_every_claim_has_its_quick_grid_verdict(quick_run):
+    reproduced, exit_code = quick_run
+    claims = {c["name"]: c for c in
+              json.loads((reproduced / "data" / "claims.json").read_text())}
+    assert {name: c["verdict"] for name, c in claims.items()} == QUICK_VERDICTS, {
+        name: c["reason"] for name, c in claims.items()
+        if c["verdict"] != QUICK_VERDICTS.get(name)}
+    for name, phrases in QUICK_EVIDENCE.items():
+        for phrase in phrases:
+            assert phrase in claims[name]["evidence"], claims[name]
+    for name, reason in QUICK_REASON.items():
+        assert claims[name]["reason"] == reason
+    assert exit_code == 1  # (low_damping_destabilises is undetermined)
 
 
 def test_rerun_reuses_finished_sweeps(quick_run, capsys):
@@ -135,9 +181,9 @@ def test_every_map_is_interactive_in_a_browser(reproduced, report_page, check_to
 FAILING = ["--solver-option", "min_step_s=1.0"]
 #: The claims measured on the maps (the others use single runs and the validation table).
 MAP_CLAIMS = {"stiff_constant_velocity", "stiff_free_flight", "moderate_stable",
-              "soft_diverges_in_free_flight_only", "stable_cmq_removes_instability",
-              "unstable_cmq_lowers_boundary", "divergence_boundary_unchanged",
-              "gravity_negligible"}
+              "low_damping_destabilises", "soft_diverges_in_free_flight_only",
+              "stable_cmq_removes_instability", "unstable_cmq_lowers_boundary",
+              "divergence_boundary_unchanged", "gravity_negligible"}
 
 
 def test_failed_sweeps_leave_the_map_claims_undetermined(quick_run, tmp_path, capsys,

@@ -7,15 +7,22 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from iadsim.reproduce import claims
+from iadsim.reproduce import claims, maps
 from iadsim.reproduce.claims import NOT_REPRODUCED, REPRODUCED, UNDETERMINED, Maps
 
 KAPPA_HAT = np.logspace(-3, 3, 7)  # 1e-3 ... 1e3, one column per decade
-ETA_HAT = np.logspace(np.log10(0.05), np.log10(5.0), 5)
+ETA_HAT = np.logspace(np.log10(0.05), np.log10(5.0), 9)  # 0.05, 0.089, ..., 5
 SHAPE = (ETA_HAT.size, KAPPA_HAT.size)
 SOFT = KAPPA_HAT <= claims.LOW_KAPPA_HAT  # 1e-3, 1e-2
 HIGH = KAPPA_HAT >= claims.HIGH_KAPPA_HAT  # 1e2, 1e3
 STIFF = KAPPA_HAT >= claims.STIFF_KAPPA_HAT  # 1 ... 1e3
+MODERATE = (KAPPA_HAT >= 0.1) & (KAPPA_HAT <= 10)  # 0.1, 1, 10
+FIG10_COLUMNS = (KAPPA_HAT >= 1) & (KAPPA_HAT <= 10)  # 1, 10
+DAMPED = ETA_HAT >= claims.DAMPED_ETA_HAT  # 1.58, 2.81, 5
+UNDAMPED = ETA_HAT <= claims.UNDAMPED_ETA_HAT  # 0.05, 0.089
+#: The damped moderate region (9 cells) and the undamped cells at Fig 10's kappa_hat (4).
+DAMPED_MODERATE = np.ix_(DAMPED, MODERATE)
+UNDAMPED_FIG10 = np.ix_(UNDAMPED, FIG10_COLUMNS)
 
 
 def regime_map(divergent_below: float, unstable_from: float) -> np.ndarray:
@@ -24,6 +31,15 @@ def regime_map(divergent_below: float, unstable_from: float) -> np.ndarray:
     row = np.where(KAPPA_HAT < divergent_below, "divergent",
                    np.where(KAPPA_HAT >= unstable_from, "dynamically-unstable", "stable"))
     return np.broadcast_to(row, SHAPE).astype(object).copy()
+
+
+def fig7a_map() -> np.ndarray:
+    """The shape of the paper's Fig 7a: divergent for kappa_hat < 0.05; stable up to the
+    stiff region (kappa_hat 100) where damped (eta_hat >= 1), up to kappa_hat 1 below (less
+    damping, a lower boundary: Fig 10 is dynamically unstable at kappa_hat 3)."""
+    regimes = regime_map(0.05, 100.0)
+    regimes[ETA_HAT < 1] = regime_map(0.05, 1.0)[ETA_HAT < 1]
+    return regimes
 
 
 class Trajectory:
@@ -51,9 +67,9 @@ def paper_world():
         kappa_hat=KAPPA_HAT, eta_hat=ETA_HAT, cv_fit_b=cv_b,
         cv_accepted=np.ones(SHAPE, dtype=bool), cv_linear_b=cv_b.copy(),
         cv_max_abs_alpha_deg=np.full(SHAPE, 5.0),
-        ff_regime={"neutral": regime_map(0.05, 1.0), "stable": regime_map(0.05, 1e9),
+        ff_regime={"neutral": fig7a_map(), "stable": regime_map(0.05, 1e9),
                    "unstable": regime_map(0.05, 0.1)},
-        ff_regime_no_gravity=regime_map(0.05, 1.0),
+        ff_regime_no_gravity=fig7a_map(),
         cv_status=np.full(SHAPE, "success", dtype=object))
     runs = [run("fig08", "dynamically-unstable", delta_theta_deg=1e-4, alpha_gap_deg=1e-4),
             run("fig09", "stable", delta_theta_deg=0.8),
@@ -93,12 +109,29 @@ def replace_run(world, figure, *args, **kwargs):
 
 
 def two_high_cv_failures(world):
-    # 10 stiff cells: 8 with B > 0 and 2 failed: 80 % <= share <= 100 % around 90 %
+    # 18 stiff cells: 16 with B > 0 and 2 failed: 89 % <= share <= 100 % around 90 %
     world["maps"].cv_status[:2, -1] = "failed"
 
 
 def one_high_cv_failure(world):
-    world["maps"].cv_status[0, -1] = "failed"  # 9 of 10: still >= 90 % at worst
+    world["maps"].cv_status[0, -1] = "failed"  # 17 of 18: still >= 90 % at worst
+
+
+def set_cells(array, cells, value):
+    array[cells] = value
+
+
+def unstable_where_moderate(world):
+    # stable cells are left elsewhere (kappa_hat 0.1 at low damping): one stable cell
+    # anywhere no longer reproduces the claim
+    set_cells(world["maps"].ff_regime["neutral"], DAMPED_MODERATE, "dynamically-unstable")
+    assert np.any(world["maps"].ff_regime["neutral"] == "stable")
+
+
+def one_moderate_cell_failed(world):
+    # 8 of the 9 cells stable, 1 failed: 89 % <= share <= 100 % around 90 %
+    row, column = np.flatnonzero(DAMPED)[0], np.flatnonzero(MODERATE)[0]
+    world["maps"].ff_regime["neutral"][row, column] = claims.FAILED
 
 
 MUTATIONS = [
@@ -126,10 +159,27 @@ MUTATIONS = [
     ("moderate_stable", UNDETERMINED, "Fig 9 failed",
      lambda w: replace_run(w, "fig09", "", ok=False)),
     ("moderate_stable", UNDETERMINED, "every sweep failed", fail_all),
+    ("moderate_stable", NOT_REPRODUCED, "unstable in the moderate region",
+     unstable_where_moderate),
+    ("moderate_stable", NOT_REPRODUCED, "B > 0 in the moderate region",
+     lambda w: set_cells(w["maps"].cv_fit_b, DAMPED_MODERATE, 0.1)),
+    ("moderate_stable", REPRODUCED, "unstable outside the region",
+     lambda w: set_cells(w["maps"].ff_regime["neutral"], np.ix_(~DAMPED, MODERATE),
+                         "dynamically-unstable")),
+    ("moderate_stable", UNDETERMINED, "one failed cell decides", one_moderate_cell_failed),
+    ("moderate_stable", UNDETERMINED, "moderate free flight failed",
+     lambda w: set_cells(w["maps"].ff_regime["neutral"], DAMPED_MODERATE, claims.FAILED)),
+    ("moderate_stable", UNDETERMINED, "moderate fits rejected",
+     lambda w: set_cells(w["maps"].cv_accepted, DAMPED_MODERATE, False)),
     ("low_damping_destabilises", NOT_REPRODUCED, "Fig 10 stable",
      lambda w: replace_run(w, "fig10", "stable")),
     ("low_damping_destabilises", UNDETERMINED, "Fig 10 failed",
      lambda w: replace_run(w, "fig10", "", ok=False)),
+    ("low_damping_destabilises", NOT_REPRODUCED, "the undamped map stable",
+     lambda w: set_cells(w["maps"].ff_regime["neutral"], UNDAMPED_FIG10, "stable")),
+    ("low_damping_destabilises", UNDETERMINED, "the undamped cells failed",
+     lambda w: set_cells(w["maps"].ff_regime["neutral"], UNDAMPED_FIG10, claims.FAILED)),
+    ("low_damping_destabilises", UNDETERMINED, "every sweep failed", fail_all),
     ("soft_diverges_in_free_flight_only", NOT_REPRODUCED, "diverges at constant velocity",
      lambda w: set_columns(w["maps"].cv_max_abs_alpha_deg, SOFT, claims.DIVERGENCE_ALPHA_DEG)),
     ("soft_diverges_in_free_flight_only", NOT_REPRODUCED, "soft free flight stable",
@@ -202,7 +252,7 @@ def test_failed_cells_never_agree_with_each_other():
     for name in ("stiff_constant_velocity", "stiff_free_flight",
                  "soft_diverges_in_free_flight_only", "stable_cmq_removes_instability",
                  "unstable_cmq_lowers_boundary", "divergence_boundary_unchanged",
-                 "gravity_negligible", "moderate_stable"):
+                 "gravity_negligible", "moderate_stable", "low_damping_destabilises"):
         assert found[name].verdict == UNDETERMINED, name
         assert "too few valid" in found[name].reason
 
@@ -217,3 +267,29 @@ def test_bounds_of_a_majority_rule():
     assert (test.worst, test.best) == (True, True)
     test = claims.changes_at_most("x", changed=1, valid=99, failed=1, threshold=0.01)
     assert (test.worst, test.best) == (False, True)
+
+
+def test_the_quick_grid_decides_the_moderate_region_but_not_the_undamped_rows():
+    """On the 6 x 5 quick grid the damped moderate region holds 4 cells (kappa_hat 0.25,
+    3.98 x eta_hat 1.58, 5), enough for a verdict; the undamped rows at Fig 10's stiffness
+    hold 1 (kappa_hat 3.98, eta_hat 0.05), fewer than MIN_VALID_CELLS: that claim is
+    undetermined there even when every cell agrees (the full grid has 25)."""
+    axes = {axis.path: np.asarray(axis.values)
+            for axis in maps.sweep_spec("fig07a_free_flight_neutral", maps.QUICK).axes}
+    kappa, eta = axes[maps.COLUMNS], axes[maps.ROWS]
+    shape = (eta.size, kappa.size)
+    agreeing = np.where(eta[:, None] >= 1, "stable", "dynamically-unstable") \
+        * np.ones(shape, dtype=object)
+    quick = Maps(kappa_hat=kappa, eta_hat=eta, cv_fit_b=np.full(shape, -0.3),
+                 cv_accepted=np.ones(shape, dtype=bool), cv_linear_b=np.full(shape, -0.3),
+                 cv_max_abs_alpha_deg=np.full(shape, 5.0),
+                 ff_regime={"neutral": agreeing}, ff_regime_no_gravity=agreeing)
+    runs = paper_world()["runs"]
+    moderate = claims.moderate_stable(quick, runs)
+    assert moderate.verdict == REPRODUCED, moderate.reason
+    assert "4 of 4 accepted constant-velocity" in moderate.evidence
+    assert "4 of 4 free-flight cells are stable" in moderate.evidence
+    low = claims.low_damping_destabilises(quick, runs)
+    assert low.verdict == UNDETERMINED
+    assert low.reason == ("too few valid: free-flight cells with 1 <= kappa_hat <= 10, "
+                          "eta_hat <= 0.1: 1, fewer than the 3 needed")

@@ -37,10 +37,20 @@ HIGH_KAPPA_HAT = 100.0
 LOW_KAPPA_HAT = 0.01
 #: The stiff part of Fig 7a that stable C_mQ stabilises (kappa_hat at or above).
 STIFF_KAPPA_HAT = 1.0
+#: The moderately stiff region of the abstract (kappa_hat from, to): between the soft and
+#: the stiff regions, a decade inside each (10 LOW_KAPPA_HAT, HIGH_KAPPA_HAT / 10).
+MODERATE_KAPPA_HAT = (0.1, 10.0)
+#: "through the damping": the rows of the moderate region that are damped (eta_hat at or
+#: above).  eta_hat is a damping ratio (paper eq 26): 1 is critical damping; Fig 9 is at 2.
+DAMPED_ETA_HAT = 1.0
+#: The stiffness that Figs 9-10 hold constant while the damping is removed (kappa_hat from,
+#: to): the decade that holds their kappa_hat = 3.
+FIG10_KAPPA_HAT = (1.0, 10.0)
+#: "the damping reduced significantly": the lowest rows (eta_hat at or below), within a
+#: factor 2 of Fig 10's eta_hat = 0.05, the map's lowest, and 20 times below Fig 9's.
+UNDAMPED_ETA_HAT = 0.1
 #: Fewest valid cells (or eta_hat rows) a map measurement needs.
 MIN_VALID_CELLS = 3
-#: Fewest cells of a kind whose existence a claim asserts (stable cells, divergent cells).
-MIN_CELLS_OF_KIND = 1
 #: "the pitch-rate lag damps the motion": Fig 9's largest |Delta theta| exceeds this [deg].
 MIN_RATE_LAG_DEG = 0.05
 #: "does not diverge at constant velocity": |alpha| stays below this [deg] (the free-flight
@@ -180,6 +190,14 @@ def _columns(maps: Maps, predicate) -> np.ndarray:
                            np.shape(maps.cv_fit_b))
 
 
+def _cells(maps: Maps, kappa_range, eta_predicate) -> np.ndarray:
+    """Cells with kappa_hat in ``kappa_range`` (both ends included) whose eta_hat satisfies
+    ``eta_predicate``."""
+    kappa, eta = np.asarray(maps.kappa_hat), np.asarray(maps.eta_hat)
+    columns = (kappa >= kappa_range[0]) & (kappa <= kappa_range[1])
+    return eta_predicate(eta)[:, None] & columns[None, :]
+
+
 def _valid_regime(regimes) -> np.ndarray:
     regimes = np.asarray(regimes)
     return (regimes != FAILED) & (regimes != "")
@@ -265,14 +283,22 @@ def stiff_bodies_move_together(runs) -> Claim:
 
 
 def moderate_stable(maps: Maps, runs) -> Claim:
+    """The Fig 9 run, and the damped moderate region (:data:`MODERATE_KAPPA_HAT`, eta_hat
+    >= :data:`DAMPED_ETA_HAT`) stable in both maps: B < 0 at constant velocity (accepted
+    fits) and the "stable" regime in free flight, each in :data:`MAJORITY` of its cells."""
     fig9 = _run(runs, "fig09")
     known = _run_known(fig9)
+    lo, hi = MODERATE_KAPPA_HAT
+    where = f"{lo:g} <= kappa_hat <= {hi:g}, eta_hat >= {DAMPED_ETA_HAT:g}"
+    region = _cells(maps, MODERATE_KAPPA_HAT, lambda eta: eta >= DAMPED_ETA_HAT)
     regimes = np.asarray(maps.ff_regime["neutral"])
-    ff_valid, ff_failed = int(_valid_regime(regimes).sum()), int((~_valid_regime(regimes)).sum())
-    stable_ff = int(np.sum(regimes == "stable"))
-    cv_valid = ~maps.cv_failed() & np.asarray(maps.cv_accepted, dtype=bool)
-    cv_failed = int(maps.cv_failed().sum())
-    stable_cv = int(np.sum((np.asarray(maps.cv_fit_b) < 0) & cv_valid))
+    ff_valid = region & _valid_regime(regimes)
+    n_ff, ff_failed = int(ff_valid.sum()), int(np.sum(region & ~_valid_regime(regimes)))
+    stable_ff = int(np.sum(ff_valid & (regimes == "stable")))
+    cv_valid = region & ~maps.cv_failed() & np.asarray(maps.cv_accepted, dtype=bool)
+    n_cv, cv_failed = int(cv_valid.sum()), int(np.sum(region & maps.cv_failed()))
+    unaccepted = int(np.sum(region & ~maps.cv_failed())) - n_cv
+    stable_cv = int(np.sum(cv_valid & (np.asarray(maps.cv_fit_b) < 0)))
     lag = float(np.abs(fig9.trajectory["delta_theta_deg"]).max()) if fig9.trajectory.ok \
         else float("nan")
     regime = fig9.regime.regime if known else "failed"
@@ -282,35 +308,54 @@ def moderate_stable(maps: Maps, runs) -> Claim:
         "moderate_stable",
         "Moderately stiff interfaces are statically and dynamically stable through the "
         "damping of the pitch-rate lag", "Abstract; Sec. III.D, Fig 9",
-        f"kappa_hat 3, eta_hat 2: {regime}{amplitude}, max |dtheta| {lag:.2f} deg; "
-        f"{stable_cv} constant-velocity cells with B < 0; {stable_ff} stable free-flight "
-        "cells",
+        f"kappa_hat 3, eta_hat 2: {regime}{amplitude}, max |dtheta| {lag:.2f} deg; with "
+        f"{where}: {stable_cv} of {n_cv} accepted constant-velocity cells have B < 0 "
+        f"({_percent(stable_cv, n_cv)}; {unaccepted} fits rejected, {cv_failed} solver "
+        f"failures), {stable_ff} of {n_ff} free-flight cells are stable "
+        f"({_percent(stable_ff, n_ff)}; {ff_failed} failed)",
         [single("Fig 9 is stable", regime == "stable", known),
          single(f"Fig 9's max |dtheta| > {MIN_RATE_LAG_DEG:g} deg", lag > MIN_RATE_LAG_DEG,
                 known),
-         at_least(f"at least {MIN_CELLS_OF_KIND} constant-velocity cell with B < 0",
-                  stable_cv, cv_failed, MIN_CELLS_OF_KIND),
-         at_least(f"at least {MIN_CELLS_OF_KIND} stable free-flight cell", stable_ff,
-                  ff_failed, MIN_CELLS_OF_KIND)],
+         share_at_least(f"B < 0 in at least {100 * MAJORITY:g} % of the constant-velocity "
+                        "cells", stable_cv, n_cv, cv_failed, MAJORITY),
+         share_at_least(f"stable in at least {100 * MAJORITY:g} % of the free-flight cells",
+                        stable_ff, n_ff, ff_failed, MAJORITY)],
         [Count("Fig 9 run", int(known), int(not known), 1),
-         Count("accepted constant-velocity cells", int(cv_valid.sum()), cv_failed,
+         Count(f"accepted constant-velocity cells with {where}", n_cv, cv_failed,
                MIN_VALID_CELLS),
-         Count("free-flight cells", ff_valid, ff_failed, MIN_VALID_CELLS)])
+         Count(f"free-flight cells with {where}", n_ff, ff_failed, MIN_VALID_CELLS)])
 
 
-def low_damping_destabilises(runs) -> Claim:
+def low_damping_destabilises(maps: Maps, runs) -> Claim:
+    """The Fig 10 run, and the free-flight map at the stiffness of Figs 9-10
+    (:data:`FIG10_KAPPA_HAT`) in its lowest rows (eta_hat <= :data:`UNDAMPED_ETA_HAT`):
+    dynamically unstable in :data:`MAJORITY` of the cells.  (That the same stiffness is
+    stable with damping is :func:`moderate_stable`'s.)"""
     fig10 = _run(runs, "fig10")
     known = _run_known(fig10)
     found = (f"{fig10.regime.regime}, amplitude {fig10.regime.start_amplitude_deg:.2f} -> "
              f"{fig10.regime.end_amplitude_deg:.2f} deg") if known \
         else f"run failed ({fig10.trajectory.message})"
+    lo, hi = FIG10_KAPPA_HAT
+    where = f"{lo:g} <= kappa_hat <= {hi:g}, eta_hat <= {UNDAMPED_ETA_HAT:g}"
+    region = _cells(maps, FIG10_KAPPA_HAT, lambda eta: eta <= UNDAMPED_ETA_HAT)
+    regimes = np.asarray(maps.ff_regime["neutral"])
+    valid = region & _valid_regime(regimes)
+    n_valid, n_failed = int(valid.sum()), int(np.sum(region & ~_valid_regime(regimes)))
+    unstable = int(np.sum(valid & (regimes == "dynamically-unstable")))
     return _claim(
         "low_damping_destabilises",
         "At moderate stiffness, removing interface damping brings back the dynamic "
-        "instability", "Sec. III.D, Fig 10", f"kappa_hat 3, eta_hat 0.05: {found}",
+        "instability", "Sec. III.D, Fig 10",
+        f"kappa_hat 3, eta_hat 0.05: {found}; with {where}: {unstable} of {n_valid} "
+        f"free-flight cells are dynamically unstable ({_percent(unstable, n_valid)}; "
+        f"{n_failed} failed)",
         [single("Fig 10 is dynamically unstable",
-                known and fig10.regime.regime == "dynamically-unstable", known)],
-        [Count("Fig 10 run", int(known), int(not known), 1)])
+                known and fig10.regime.regime == "dynamically-unstable", known),
+         share_at_least(f"dynamically unstable in at least {100 * MAJORITY:g} % of the "
+                        "free-flight cells", unstable, n_valid, n_failed, MAJORITY)],
+        [Count("Fig 10 run", int(known), int(not known), 1),
+         Count(f"free-flight cells with {where}", n_valid, n_failed, MIN_VALID_CELLS)])
 
 
 def soft_diverges_in_free_flight_only(maps: Maps) -> Claim:
@@ -471,7 +516,7 @@ def evaluate(maps: Maps, runs, validation_table) -> list[Claim]:
         stiff_free_flight(maps),
         stiff_bodies_move_together(runs),
         moderate_stable(maps, runs),
-        low_damping_destabilises(runs),
+        low_damping_destabilises(maps, runs),
         soft_diverges_in_free_flight_only(maps),
         stable_cmq_removes_instability(maps),
         unstable_cmq_lowers_boundary(maps),
