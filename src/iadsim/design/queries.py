@@ -335,7 +335,10 @@ def best_damping(affine, kappa_hat: float, margin: Margin | None = None,
 
     The objective is -g of the margin: the decay rate -Re lambda of the least-damped
     oscillatory pitch mode (decay margin) or its damping ratio (damping-ratio margin).  A
-    scan at 1/40 decade is refined by golden-section search in log10 eta_hat to 1e-10.
+    scan at 1/40 decade is refined by golden-section search in log10 eta_hat, its interval
+    narrowed to 1e-10 decade (a fixed number of steps, ~45: no test of the objective's
+    values, which rounding could fail); near a smooth optimum rounding of -g at ~1e-14 makes
+    its location good to ~1e-7 decade.
     """
     margin = margin or Margin()
     box = box or Box()
