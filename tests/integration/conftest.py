@@ -2,18 +2,22 @@
 Playwright, every request that is not ``file:`` (or an inline ``data:`` URI) blocked and
 recorded, every JavaScript console error recorded.
 
-Without /usr/bin/chromium (or Playwright) the browser tests skip, except under CI
-(``CI=true``), where ``make test`` installs Chromium and a missing browser fails.
+The browser is ``chromium`` on PATH, found as ``make chromium`` finds it
+(``command -v chromium``).  Without it (or Playwright) the browser tests skip, except where
+the environment variable CI is set (CI=true under CI; any value but "", "0" or "false"):
+there ``make test`` installs Chromium, so a missing browser fails the tests.
 """
 
 import os
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-CHROMIUM = Path("/usr/bin/chromium")
+#: The executable's name on PATH (Debian's package; the Makefile's ``chromium`` target).
+CHROMIUM = "chromium"
 #: Offline, quiet, sandbox-free (root) headless Chromium.
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
                  "--disable-background-networking", "--disable-component-update",
@@ -22,10 +26,28 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
 READY_TIMEOUT_MS = 30_000
 
 
+def chromium_path() -> Path | None:
+    """The Chromium executable on PATH, or None."""
+    found = shutil.which(CHROMIUM)
+    return Path(found) if found else None
+
+
+def _under_ci() -> bool:
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false")
+
+
 def _unavailable(reason: str):
-    if os.environ.get("CI") == "true":
-        pytest.fail(f"{reason}: CI must run the browser tests (make test installs chromium)")
+    """Skip for want of a browser, or fail where CI is set (module docstring)."""
+    if _under_ci():
+        pytest.fail(f"{reason}: CI={os.environ['CI']!r} is set, so the browser tests must "
+                    "run (make test installs chromium)")
     pytest.skip(reason)
+
+
+@pytest.fixture
+def browser_lookup():
+    """The browser fixture's lookup and skip-or-fail rule, for their own tests."""
+    return chromium_path, _unavailable
 
 
 class ReportPage:
@@ -112,14 +134,16 @@ class ReportPage:
 @pytest.fixture(scope="module")
 def browser():
     """A headless Chromium for the module (skips or fails as the module docstring says)."""
-    if not CHROMIUM.exists():
-        _unavailable(f"{CHROMIUM} is missing (apt-get install chromium)")
+    executable = chromium_path()
+    if executable is None:
+        _unavailable(f"no {CHROMIUM!r} on PATH (make chromium, or apt-get install chromium)")
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
         _unavailable("playwright is not installed (pip install playwright)")
     with sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        browser = playwright.chromium.launch(executable_path=str(executable),
+                                             args=CHROMIUM_ARGS)
         yield browser
         browser.close()
 

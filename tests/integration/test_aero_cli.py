@@ -33,7 +33,9 @@ def test_preset_json_gives_computed_paper_and_difference(capsys):
     for body in ("aeroshell", "iad"):
         for name in ("ca_max", "cn_alpha_per_rad", "cm_alpha_per_rad", "cmq_per_rad"):
             row = data[body][name]
-            assert set(row) == {"computed", "paper", "relative_difference"}
+            assert set(row) == {"computed", "paper", "relative_difference", "fitted_by"}
+            # seven entries were fitted; the IAD's C_mQ' is the one prediction
+            assert bool(row["fitted_by"]) == ((body, name) != ("iad", "cmq_per_rad"))
             assert row["computed"] == pytest.approx(expected[body][name]["computed"], rel=1e-12)
             assert row["relative_difference"] == pytest.approx(
                 row["computed"] / row["paper"] - 1.0, rel=1e-12)
@@ -49,8 +51,13 @@ def test_preset_table_for_a_person(capsys):
     text = capsys.readouterr().out
     lines = [line for line in text.splitlines() if line.startswith(("aeroshell ", "iad "))]
     assert len(lines) == 8
-    assert any("C_mQ" in line and "-0.3110" in line for line in lines)
+    assert [line.split()[-1] for line in lines] == ["fitted"] * 7 + ["PREDICTED"]
+    assert "C_mQ" in lines[-1] and "-0.3110" in lines[-1] and "+35." in lines[-1]
     assert "violates" in text  # Table 2's IAD C_mQ' against the Newtonian bound
+    # which parameter was fitted to which entry (presets/paper_geometry.py TABLE2_FITS)
+    assert "Fitted, not reproduced" in text and "consistency check" in text
+    assert "tau 1.107 -> iad" in text and "shoulder radius 0.16875 m" in text
+    assert "|C_mQ'| >= 0.387" in text
 
 
 def test_geometry_file_writes_the_coefficient_table(tmp_path, capsys):

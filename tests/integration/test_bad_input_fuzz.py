@@ -118,16 +118,49 @@ ARGUMENTS = st.lists(st.sampled_from([
 ]), min_size=1, max_size=6)
 
 
-@settings(max_examples=300, deadline=None)
-@given(ARGUMENTS)
-def test_argument_sets_never_crash(tmp_path_factory, args):
-    """Random flags for simulate end in exit 0 (valid run) or exit 2 with a message."""
-    out = tmp_path_factory.mktemp("fuzz") / "x.csv"
-    argv = ["simulate", *args, "--samples-per-s", "5", "-o", str(out)]
+def _simulate(argv) -> int:
     try:
-        code = main(argv)
+        return main(["simulate", *argv])
     except SystemExit as exit_:  # argparse usage errors
-        code = exit_.code
-    assert code in (0, 1, 2)
-    if code == 0:
-        assert out.exists()
+        return exit_.code
+
+
+@settings(max_examples=300, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(ARGUMENTS)
+def test_argument_sets_never_crash(tmp_path_factory, capsys, args):
+    """Random flags for simulate end in exit 0 (the run succeeded), 1 (valid input, but the
+    run failed: written with status "failed", test_a_valid_run_that_fails_exits_1) or 2 (bad
+    input, one "iadsim: error:" line), never in a traceback (README: bad input exits 2)."""
+    capsys.readouterr()
+    out = tmp_path_factory.mktemp("fuzz") / "x.csv"
+    code = _simulate([*args, "--samples-per-s", "5", "-o", str(out)])
+    stdout, stderr = capsys.readouterr()
+    assert code in (0, 1, 2), (code, stderr)
+    if code == 2:
+        assert stderr.strip().splitlines()[-1].startswith("iadsim: error: "), stderr
+        assert not out.exists()
+    else:
+        assert out.exists() and stderr == ""
+        assert (": success" in stdout) == (code == 0) and (": failed" in stdout) == (code == 1)
+
+
+def test_a_valid_run_that_fails_exits_1(tmp_path, capsys):
+    # Exit 1 is a result, not bad input: the config is valid, the integrator gives up
+    # (max_steps = 10), the output is written with status "failed" -- as `iadsim reproduce`
+    # exits 1 when a claim fails. Bad input exits 2 before anything runs.
+    import tomli_w
+
+    from iadsim import io
+
+    tables = set_path(VALID, ("solver", "max_steps"), 10)
+    path = tmp_path / "run.toml"
+    path.write_text(tomli_w.dumps(tables))
+    out = tmp_path / "x.csv"
+    assert _simulate([str(path), "-o", str(out)]) == 1
+    assert "failed (max_steps: more than 10 evaluations)" in capsys.readouterr().out
+    assert io.read_trajectory(out).attrs["status"] == "failed"
+    path.write_text(tomli_w.dumps(set_path(VALID, ("solver", "max_steps"), 0)))
+    assert _simulate([str(path), "-o", str(tmp_path / "y.csv")]) == 2
+    assert "solver.max_steps: must" in capsys.readouterr().err
+    assert not (tmp_path / "y.csv").exists()

@@ -138,3 +138,63 @@ def test_config_without_interface(capsys, tmp_path):
     assert answers[0] == answers[1] and 1.9e-3 < answers[0] < 1.93e-3
     code, _, err = run(capsys, "simulate", str(without), "-o", str(tmp_path / "x.csv"))
     assert code == 2 and "interface: must be given" in err
+
+
+def test_sensitivities_json_text_and_csv(capsys):
+    """``design sensitivities`` at the quickest boundary (constant velocity, neutral C_mQ,
+    eta_hat = 1: the upper crossing kappa_hat ~ 14.7 of test_min_stiffness_json_contract)."""
+    from iadsim import presets
+    from iadsim.design.sensitivities import PARAMETERS
+
+    query = ["design", "sensitivities", "--case", "constant-velocity", "--cmq", "neutral",
+             "--eta-hat", "1"]
+    code, out, _ = run(capsys, *query, "--format", "json")
+    assert code == 0
+    document = json.loads(out)
+    crossing, rows = document["crossing"], document["sensitivities"]
+    code, stiffness, _ = run(capsys, "design", "min-stiffness", *query[2:], "--format", "json")
+    stiffness = json.loads(stiffness)
+    # the same boundary point as min-stiffness finds, and on the boundary (B = 0)
+    assert crossing["kappa_hat"] == pytest.approx(stiffness["lost_again_at_kappa_hat"],
+                                                  rel=1e-9)
+    assert abs(crossing["decay_per_s"]) < 1e-9 and crossing["omega_rad_s"] > 0
+    kappa_hat = crossing["kappa_hat"]
+    assert sorted(row["parameter"] for row in rows) == sorted(PARAMETERS)
+    for row in rows:
+        # every row is checked by re-solved boundaries, or says why not
+        assert row["finite_difference"] is not None or row["finite_difference_note"], row
+        if row["finite_difference"] is not None:
+            assert row["dkappa_hat_dp"] == pytest.approx(row["finite_difference"], rel=1e-3)
+        assert row["elasticity"] == pytest.approx(
+            row["scale"] * row["dkappa_hat_dp"] / kappa_hat, rel=1e-12)
+    assert [abs(row["elasticity"]) for row in rows] == sorted(
+        (abs(row["elasticity"]) for row in rows), reverse=True)
+    by_name = {row["parameter"]: row for row in rows}
+    # more aerodynamic pitch damping (C_mQ more negative) raises the kappa_hat above which
+    # the interface mode is unstable, for either body
+    assert by_name["aeroshell.cmq_per_rad"]["dkappa_hat_dp"] < 0
+    assert by_name["iad.cmq_per_rad"]["dkappa_hat_dp"] < 0
+    # kappa = kappa_hat * K, K = -C_m,alpha,comb q (S + S') d' (docs/theory.md D5): mass
+    # properties do not enter K, so dkappa/dp = K dkappa_hat/dp; a C_m,alpha adds
+    # kappa_hat dK/dC_m,alpha = -kappa_hat q S d of its body
+    scale_nm = stiffness["kappa_nm_per_rad"] / stiffness["kappa_hat"]
+    for name in ("aeroshell.mass_kg", "iad.inertia_kg_m2", "aeroshell.x_cm_m"):
+        assert by_name[name]["dkappa_nm_per_rad_dp"] == pytest.approx(
+            scale_nm * by_name[name]["dkappa_hat_dp"], rel=1e-6)
+    vehicle = presets.paper_vehicle("neutral")
+    bodies = (vehicle.aeroshell, vehicle.iad)
+    q_pa = scale_nm / -sum(b.aero.cm_alpha_per_rad * b.reference_area_m2 * b.reference_length_m
+                           for b in bodies)
+    for body_name, body in zip(("aeroshell", "iad"), bodies, strict=True):
+        row = by_name[f"{body_name}.cm_alpha_per_rad"]
+        assert row["dkappa_nm_per_rad_dp"] == pytest.approx(
+            scale_nm * row["dkappa_hat_dp"]
+            - kappa_hat * q_pa * body.reference_area_m2 * body.reference_length_m, rel=1e-4)
+    # the text and CSV forms carry the same ranking
+    code, text, _ = run(capsys, *query)
+    assert code == 0 and text.startswith(f"boundary at kappa_hat = {kappa_hat:.6g}")
+    ranked = [line.split()[1] for line in text.splitlines()[2:-1]]
+    assert ranked == [row["parameter"] for row in rows]
+    code, csv_text, _ = run(capsys, *query, "--format", "csv")
+    header, *lines = csv_text.strip().splitlines()
+    assert code == 0 and "finite_difference_note" in header and len(lines) == len(rows)

@@ -3,6 +3,8 @@ the page opens from a file URL with every other request blocked, a hovered cell'
 holds the dataset's numbers, a clicked cell draws its stored history, the colour switch,
 the B = 0 line and zoom work, and no JavaScript error is logged."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -77,3 +79,31 @@ def test_report_bad_input_is_one_line_and_exit_2(tmp_path, capsys, name, message
     assert main(["report", str(tmp_path / name), "-o", str(tmp_path / "out")]) == 2
     error = capsys.readouterr().err
     assert message in error and error.count("\n") == 1
+
+
+def test_chromium_is_looked_up_on_path(tmp_path, monkeypatch, browser_lookup):
+    # as `make chromium` does (command -v chromium), not at a fixed /usr/bin path
+    chromium_path, _ = browser_lookup
+    here, empty = tmp_path / "bin", tmp_path / "empty"
+    here.mkdir()
+    empty.mkdir()
+    (here / "chromium").write_text("#!/bin/sh\n")
+    (here / "chromium").chmod(0o755)
+    monkeypatch.setenv("PATH", os.pathsep.join([str(empty), str(here)]))
+    assert chromium_path() == here / "chromium"
+    monkeypatch.setenv("PATH", str(empty))
+    assert chromium_path() is None
+
+
+@pytest.mark.parametrize("ci, fails", [("true", True), ("1", True), (None, False),
+                                       ("", False), ("false", False)])
+def test_missing_browser_fails_under_ci_and_skips_elsewhere(monkeypatch, browser_lookup, ci,
+                                                            fails):
+    _, unavailable = browser_lookup
+    if ci is None:
+        monkeypatch.delenv("CI", raising=False)
+    else:
+        monkeypatch.setenv("CI", ci)
+    expected = pytest.fail.Exception if fails else pytest.skip.Exception
+    with pytest.raises(expected, match="no 'chromium' on PATH"):
+        unavailable("no 'chromium' on PATH")

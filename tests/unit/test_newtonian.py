@@ -148,6 +148,8 @@ def test_sharp_cone_small_alpha_closed_forms():
 
 @pytest.mark.parametrize("alpha_deg", [0.0, 17.0, 40.0, 75.0])
 def test_sphere_drag_is_half_cp_max_at_any_alpha(alpha_deg):
+    # the windward half of a sphere at any alpha is a hemisphere facing the flow:
+    # C_D = 2 C_p,max int_0^(pi/2) cos^3 b sin b db = C_p,max / 2 (test_hemisphere_forebody)
     alpha = math.radians(alpha_deg)
     r = newtonian_coefficients(sphere(2000), alpha, CP_MAX)
     drag = float(r.ca) * math.cos(alpha) + float(r.cn) * math.sin(alpha)
@@ -169,6 +171,9 @@ def test_flat_disc_normal_to_the_flow(alpha_deg):
 
 
 def test_hemisphere_forebody():
+    # Newtonian hemisphere, normal angle b from the axis, projected dA = 2 pi R^2 sin b cos b db:
+    # C_A(0) = (C_p,max / pi R^2) int_0^(pi/2) cos^2 b dA = 2 C_p,max int cos^3 b sin b db
+    # = C_p,max / 2; the identity C_A(0) + C_N,alpha = C_p,max then gives C_N,alpha = C_p,max / 2.
     angle = np.linspace(0.0, 0.5 * math.pi, 801)
     body = Profile(1 - np.cos(angle), np.sin(angle), math.pi, 2.0, 1.0)
     d = small_alpha_derivatives(body, CP_MAX)
@@ -386,3 +391,77 @@ def test_rejects_bad_arguments():
         newtonian_coefficients(body, 0.1, 0.0)
     with pytest.raises(InputError, match="alpha_rad"):
         newtonian_coefficients(body, np.nan, 1.0)
+
+
+# ------------------------------------------------ closed forms through the geometry classes
+# Nothing in these was tuned: the preset geometries (presets/paper_geometry.py) were fitted
+# to Table 2, so the Newtonian module's own correctness rests on closed forms like these.
+
+
+@pytest.mark.parametrize("half_angle_deg", [15.0, 40.0, 70.0])
+def test_sphere_cone_class_in_its_sharp_cone_limit(half_angle_deg):
+    # SphereCone with nose and shoulder radii 0 is a sharp cone (apex at station 0, the
+    # reference point), split into 7 panels along one straight generator: exact at any
+    # panel count.  Closed forms for alpha <= theta_c (docs/aerodynamics.md section 2,
+    # PHYSICS.md section 3), with g = cos(a) sin(tc) + sin(a) cos(tc) cos(phi), m = -s/cos(tc):
+    #   C_A = C_p,max [sin^2 tc cos^2 a + 1/2 cos^2 tc sin^2 a]
+    #   C_N = C_p,max cos^2 tc sin a cos a,    C_N,alpha = C_p,max cos^2 tc cos 2a
+    #   C_mQ(apex) = -C_p,max cos a / (4 sin^2 tc)   (int g cos^2 phi dphi = pi cos a sin tc)
+    #   C_NQ(apex) = 2 C_p,max cos a / (3 tan tc),  C_AQ(apex) = 2 C_p,max sin a / (3 tan tc)
+    theta = math.radians(half_angle_deg)
+    cone = SphereCone(half_angle_deg, nose_radius_m=0.0, base_radius_m=1.3,
+                      shoulder_radius_m=0.0, reference_station_m=0.0).profile(7)
+    alpha = np.radians(np.linspace(0.0, half_angle_deg, 9))
+    r = newtonian_coefficients(cone, alpha, CP_MAX)
+    s2, c2 = math.sin(theta) ** 2, math.cos(theta) ** 2
+    np.testing.assert_allclose(
+        r.ca, CP_MAX * (s2 * np.cos(alpha) ** 2 + 0.5 * c2 * np.sin(alpha) ** 2), rtol=1e-12)
+    np.testing.assert_allclose(r.cn, CP_MAX * c2 * np.sin(alpha) * np.cos(alpha), rtol=1e-12,
+                               atol=1e-15)
+    np.testing.assert_allclose(r.cn_alpha, CP_MAX * c2 * np.cos(2.0 * alpha), rtol=1e-12,
+                               atol=1e-14)
+    np.testing.assert_allclose(r.ca_alpha, CP_MAX * (0.5 * c2 - s2) * np.sin(2.0 * alpha),
+                               rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(r.cmq, -CP_MAX * np.cos(alpha) / (4.0 * s2), rtol=1e-12)
+    np.testing.assert_allclose(r.cnq, 2.0 * CP_MAX * np.cos(alpha) / (3.0 * math.tan(theta)),
+                               rtol=1e-12)
+    np.testing.assert_allclose(r.caq, 2.0 * CP_MAX * np.sin(alpha) / (3.0 * math.tan(theta)),
+                               rtol=1e-12, atol=1e-14)
+
+
+def test_sphere_cone_with_a_small_nose_approaches_the_sharp_cone():
+    # A nose cap of radius r_n replaces the cone tip of base radius r_n cos(tc) (tangent
+    # point): C_A(0) changes by C_p,max [(1 - sin^4 tc)/2 - sin^2 tc cos^2 tc] (r_n/R)^2,
+    # the cap's projected-area integral of cos^2(normal angle) minus the cone's over the
+    # same disc (docs/aerodynamics.md section 2, the C_A(0) integral).
+    theta, big = math.radians(30.0), 1.0
+    sharp = small_alpha_derivatives(SphereCone(30.0, 0.0, big, 0.0, 0.0).profile(4), CP_MAX)
+    for nose in (0.02, 0.05, 0.1):
+        blunt = small_alpha_derivatives(SphereCone(30.0, nose, big, 0.0, 0.0).profile(4000),
+                                        CP_MAX)
+        change = CP_MAX * ((1.0 - math.sin(theta) ** 4) / 2.0
+                           - math.sin(theta) ** 2 * math.cos(theta) ** 2) * (nose / big) ** 2
+        # (the faceted cap's second-order error is ~1e-4 of the change at 4000 panels)
+        assert blunt.ca_zero - sharp.ca_zero == pytest.approx(change, rel=5e-4)
+        # the exact identity C_A(0) + C_N,alpha = C_p,max holds for the blunt body too
+        assert blunt.ca_zero + blunt.cn_alpha_per_rad == pytest.approx(CP_MAX, rel=1e-12)
+
+
+@pytest.mark.parametrize("reference_station_m", [-0.7, 0.0, 1.9])
+def test_flat_disc_loads_about_any_axial_point(reference_station_m):
+    # Face normal n = (1, 0, 0): g = cos(a) over the whole face, so C_p = C_p,max cos^2 a
+    # uniformly and the force -C_p n A is purely axial through every point of the axis:
+    #   C_A = C_p,max cos^2 a,  C_A,alpha = -C_p,max sin 2a,  C_N = C_m = 0  about any axial P.
+    # The moment arm m = x n_r - r n_x = -r does not depend on x, so
+    #   C_mQ = -(4 C_p,max / (S d^2)) int cos(a) cos^2(phi) r^2 dA = -C_p,max cos(a) / 4
+    # and C_NQ = 0 (n_r = 0) about every axial point: consistent with C_NQ = -2 C_m,alpha.
+    face = Profile(np.array([0.0, 0.0]), np.array([0.0, 1.0]), math.pi, 2.0,
+                   reference_station_m)
+    alpha = np.radians([0.0, 20.0, 50.0, 85.0])
+    r = newtonian_coefficients(face, alpha, CP_MAX)
+    np.testing.assert_allclose(r.ca, CP_MAX * np.cos(alpha) ** 2, rtol=1e-14)
+    np.testing.assert_allclose(r.ca_alpha, -CP_MAX * np.sin(2.0 * alpha), rtol=1e-13,
+                               atol=1e-15)
+    np.testing.assert_allclose(r.cmq, -CP_MAX * np.cos(alpha) / 4.0, rtol=1e-14)
+    for value in (r.cn, r.cm, r.cn_alpha, r.cm_alpha, r.cnq):
+        np.testing.assert_allclose(value, 0.0, atol=1e-15)

@@ -1,9 +1,11 @@
 """``iadsim aero``: modified Newtonian coefficients.
 
 ``iadsim aero --preset paper [--format json|table]`` compares the Newtonian Table 2 of the
-preset geometries with the paper's; ``iadsim aero GEOMETRY.toml --mach M [M ...]
-(--gamma G | --cp-max C) [-o table.csv]`` writes a coefficient table (CSV columns alpha_deg,
-mach, ca, cn, cm, cmq; readable back with ``model = "table"``).
+preset geometries with the paper's and says which preset parameter was fitted to which entry
+(seven of the eight were fitted; the IAD's C_mQ' is the one prediction);
+``iadsim aero GEOMETRY.toml --mach M [M ...] (--gamma G | --cp-max C) [-o table.csv]`` writes
+a coefficient table (CSV columns alpha_deg, mach, ca, cn, cm, cmq; readable back with
+``model = "table"``).
 """
 
 import json
@@ -19,19 +21,15 @@ from iadsim.errors import InputError
 from iadsim.presets import paper_geometry
 
 PRESETS = ("paper",)
-LABELS = {
-    "ca_max": "C_A,max",
-    "cn_alpha_per_rad": "C_N,alpha [1/rad]",
-    "cm_alpha_per_rad": "C_m,alpha [1/rad]",
-    "cmq_per_rad": "C_mQ [1/rad]",
-}
+LABELS = paper_geometry.TABLE2_LABELS
 
 
 def register(commands) -> None:
     parser = commands.add_parser(
         "aero", help="modified Newtonian coefficients (Table 2, or a geometry's table)",
-        description="Compare the Newtonian Table 2 of the preset geometries with the paper "
-                    "(--preset paper), or write the coefficient table of a geometry file.")
+        description="Compare the Newtonian Table 2 of the preset geometries, which were "
+                    "fitted to seven of its eight entries, with the paper (--preset paper), "
+                    "or write the coefficient table of a geometry file.")
     parser.add_argument("geometry", nargs="?", type=Path,
                         help="TOML geometry (shape = sphere-cone | isotensoid | profile)")
     parser.add_argument("--preset", choices=PRESETS, help="compare a preset with Table 2")
@@ -78,17 +76,21 @@ def _compare(args) -> int:
 
 
 def format_comparison(result: dict) -> str:
-    """The Table 2 comparison as text for a person."""
+    """The Table 2 comparison as text for a person: each entry marked fitted or predicted,
+    then which preset parameter was fitted to which entry."""
     flow = result["flow"]
     lines = [f"Table 2 by modified Newtonian theory: Mach {flow['mach']:g}, gamma "
              f"{flow['gamma']:g}, C_p,max {flow['cp_max']:.4f} ({flow['panels']} panels)", "",
-             f"{'body':<10} {'quantity':<18} {'computed':>10} {'paper':>10} {'rel. diff':>10}"]
+             f"{'body':<10} {'quantity':<18} {'computed':>10} {'paper':>10} {'rel. diff':>10}"
+             "  entry"]
     for body in paper_geometry.BODIES:
         for name in paper_geometry.TABLE2_QUANTITIES:
             row = result[body][name]
+            basis = "fitted" if row["fitted_by"] else "PREDICTED"
             lines.append(f"{body:<10} {LABELS[name]:<18} {row['computed']:>10.4f} "
-                         f"{row['paper']:>10.4f} {100 * row['relative_difference']:>+9.2f}%")
-    lines.append("")
+                         f"{row['paper']:>10.4f} {100 * row['relative_difference']:>+9.2f}%"
+                         f"  {basis}")
+    lines += ["", *paper_geometry.table2_fit_summary(result), ""]
     for body in paper_geometry.BODIES:
         bound = result[body]["paper_cmq_newtonian_bound_per_rad"]
         paper_cmq = result[body]["cmq_per_rad"]["paper"]

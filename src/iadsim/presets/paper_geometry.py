@@ -1,8 +1,11 @@
-"""Preset geometries that reproduce the paper's Table 2 with modified Newtonian theory.
+"""Preset geometries fitted to the paper's Table 2 with modified Newtonian theory.
 
 The paper gives the shapes only in words (a 70 deg sphere-cone forebody; a scaled Mikulas &
 Bohon isotensoid whose flat front panel is not wetted) and Table 1's d, S.  The remaining
-parameters were fitted here, as docs/theory.md D3 describes (docs/aerodynamics.md):
+parameters were fitted here, as docs/theory.md D3 describes (docs/aerodynamics.md), six
+of them to seven of Table 2's eight entries (:data:`TABLE2_FITS`): the agreement of those
+seven is a consistency check, not a reproduction.  The eighth, the IAD's C_mQ', was not
+tuned; it is the one prediction, and it does not hold (see below).
 
 Aeroshell
     70 deg sphere-cone, R = 2.25 m, nose radius 0.5 R = 1.125 m, shoulder radius
@@ -20,6 +23,8 @@ Flow
     C_p,max from the Rayleigh pitot formula at Mach 4.6 with gamma = 1.33 (1.8252),
     consistent with Table 2's C_A + C_N,alpha = 1.8259 for the aeroshell.
 """
+
+from dataclasses import dataclass
 
 from iadsim import checks, constants
 from iadsim.aero.geometry import DEFAULT_PANELS, Isotensoid, SphereCone
@@ -45,6 +50,67 @@ FLIGHT_MACH = (2.0, 2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0)
 
 #: Quantities compared with Table 2, in the order printed.
 TABLE2_QUANTITIES = ("ca_max", "cn_alpha_per_rad", "cm_alpha_per_rad", "cmq_per_rad")
+
+#: How the quantities are printed.
+TABLE2_LABELS = {
+    "ca_max": "C_A,max",
+    "cn_alpha_per_rad": "C_N,alpha [1/rad]",
+    "cm_alpha_per_rad": "C_m,alpha [1/rad]",
+    "cmq_per_rad": "C_mQ [1/rad]",
+}
+
+
+@dataclass(frozen=True)
+class Table2Fit:
+    """One preset parameter and the Table 2 entries it was chosen to match.
+
+    ``body`` and ``field`` name the parameter (``field`` an attribute of the body's
+    geometry; body "flow" with field "cp_max" for the flow condition), ``value`` is how it
+    is printed, ``entries`` the Table 2 quantities of ``target_body`` it was fitted to and
+    ``rule`` how it fixes them.
+    """
+
+    body: str
+    field: str
+    value: str
+    target_body: str
+    entries: tuple[str, ...]
+    rule: str
+
+
+#: The fit, in the order it was made (module docstring; docs/aerodynamics.md section 5).
+#: No parameter changes what an earlier one of its body fixed (a sum C_A + C_N,alpha, a
+#: ratio, a slope; tests/validation/test_table2.py), so each is determined in turn.  The
+#: aeroshell's nose radius 0.5 R is assumed, not fitted; S, d and the IAD's attachment
+#: radius are Table 1's.
+TABLE2_FITS = (
+    Table2Fit("flow", "cp_max", "C_p,max 1.8252 (Mach 4.6, gamma 1.33)", "aeroshell",
+              ("ca_max", "cn_alpha_per_rad"),
+              "makes C_A + C_N,alpha = C_p,max S_wet,projected / S match Table 2's 1.8259"),
+    Table2Fit("aeroshell", "shoulder_radius_m", "shoulder radius 0.16875 m (0.075 R)",
+              "aeroshell", ("ca_max", "cn_alpha_per_rad"), "sets the ratio C_A,max / C_N,alpha"),
+    Table2Fit("aeroshell", "reference_station_m", "C 0.615 m aft of the nose", "aeroshell",
+              ("cm_alpha_per_rad", "cmq_per_rad"),
+              "one point for two entries, placed to split their residuals"),
+    Table2Fit("iad", "inner_radius_m", "inner edge of the wetted surface r = 2.872 m", "iad",
+              ("ca_max", "cn_alpha_per_rad"),
+              "makes C_A' + C_N,alpha' = C_p,max S_wet,projected / S' match Table 2's 1.5461"),
+    Table2Fit("iad", "tau", "tau 1.107", "iad", ("ca_max", "cn_alpha_per_rad"),
+              "splits that sum: sets C_A' / C_N,alpha'"),
+    Table2Fit("iad", "reference_station_m", "C 0.708 m ahead of the inner-edge plane", "iad",
+              ("cm_alpha_per_rad",), "sets C_m,alpha'"),
+)
+
+#: The Table 2 entry no parameter was fitted to: (body, quantity).
+TABLE2_PREDICTION = ("iad", "cmq_per_rad")
+
+
+def table2_fitted_by(body: str, quantity: str) -> list[str]:
+    """The preset parameters fitted to Table 2's ``quantity`` of ``body`` ([] if none)."""
+    checks.one_of("body", body, BODIES)
+    checks.one_of("quantity", quantity, TABLE2_QUANTITIES)
+    return [fit.value for fit in TABLE2_FITS
+            if fit.target_body == body and quantity in fit.entries]
 
 
 def paper_aeroshell_geometry() -> SphereCone:
@@ -109,9 +175,11 @@ def computed_table2(body: str, mach: float = TABLE2_MACH, gamma: float = TABLE2_
 def table2_comparison(mach: float = TABLE2_MACH, gamma: float = TABLE2_GAMMA,
                       panels: int = DEFAULT_PANELS) -> dict:
     """Computed vs Table 2 for both bodies: ``{body: {quantity: {computed, paper,
-    relative_difference}}}`` (relative_difference = computed / paper - 1, so a positive value
-    means a larger magnitude) plus the flow condition and each body's Newtonian C_mQ bound
-    -2 C_m,alpha^2 / C_N,alpha evaluated with Table 2's own slopes."""
+    relative_difference, fitted_by}}}`` (relative_difference = computed / paper - 1, so a
+    positive value means a larger magnitude; fitted_by the preset parameters chosen to match
+    that entry, :data:`TABLE2_FITS`, empty for the one prediction) plus the flow condition
+    and each body's Newtonian C_mQ bound -2 C_m,alpha^2 / C_N,alpha evaluated with Table 2's
+    own slopes.  The fit holds at Mach 4.6, gamma 1.33 only."""
     stagnation = float(pitot_cp_max(mach, gamma))
     out: dict = {"flow": {"mach": float(mach), "gamma": float(gamma), "cp_max": stagnation,
                           "panels": int(panels)}}
@@ -124,12 +192,39 @@ def table2_comparison(mach: float = TABLE2_MACH, gamma: float = TABLE2_GAMMA,
                 "computed": computed[name],
                 "paper": paper[name],
                 "relative_difference": computed[name] / paper[name] - 1.0,
+                "fitted_by": table2_fitted_by(body, name),
             }
         rows["paper_cmq_newtonian_bound_per_rad"] = (
             -2.0 * paper["cm_alpha_per_rad"] ** 2 / paper["cn_alpha_per_rad"])
         rows["cmq_at_center_of_pressure_per_rad"] = computed["cmq_at_center_of_pressure_per_rad"]
         out[body] = rows
     return out
+
+
+def table2_fit_summary(comparison: dict) -> list[str]:
+    """What a :func:`table2_comparison` shows, as sentences: which preset parameter was
+    fitted to which Table 2 entry, and how the one untuned entry (the prediction) fares."""
+    flow = comparison["flow"]
+    lines = [f"Fitted, not reproduced: {len(TABLE2_FITS)} preset parameters were chosen at "
+             f"Mach {TABLE2_MACH:g}, gamma {TABLE2_GAMMA:g} to match "
+             f"{sum(len(table2_fitted_by(b, q)) > 0 for b in BODIES for q in TABLE2_QUANTITIES)}"
+             " of Table 2's 8 entries, so their agreement is a consistency check of the fit:"]
+    if (flow["mach"], flow["gamma"]) != (TABLE2_MACH, TABLE2_GAMMA):
+        lines[0] += (f" (this comparison is at Mach {flow['mach']:g}, gamma "
+                     f"{flow['gamma']:g}, away from the fit condition)")
+    for fit in TABLE2_FITS:
+        entries = ", ".join(TABLE2_LABELS[name].split(" ")[0] for name in fit.entries)
+        lines.append(f"  {fit.value} -> {fit.target_body} {entries}: {fit.rule}.")
+    body, name = TABLE2_PREDICTION
+    row, bound = comparison[body][name], comparison[body]["paper_cmq_newtonian_bound_per_rad"]
+    lines.append(
+        f"Not tuned, the one prediction: the IAD's C_mQ' = {row['computed']:.4f} against "
+        f"Table 2's {row['paper']:.3f} ({100 * row['relative_difference']:+.1f} %). It cannot "
+        "agree: with Table 2's own C_N,alpha' and C_m,alpha' (which the fit matches), "
+        f"Newtonian damping about C obeys C_mQ' <= -2 C_m,alpha'^2 / C_N,alpha' = {bound:.3f} "
+        f"(|C_mQ'| >= {abs(bound):.3f}; docs/theory.md D3), and Table 2's value is on the "
+        "wrong side of that bound.")
+    return lines
 
 
 def paper_newtonian_aero(body: str, cmq: str = "neutral", mach=FLIGHT_MACH,

@@ -9,7 +9,7 @@ import numpy as np
 from iadsim import io, presets, validation
 from iadsim.analysis import rigid_body
 from iadsim.analysis.regime import classify_regime, oscillation_peaks
-from iadsim.presets.paper_geometry import table2_comparison
+from iadsim.presets.paper_geometry import TABLE2_FITS, table2_comparison, table2_fit_summary
 from iadsim.reproduce import figures
 from iadsim.reproduce.report import Section
 from iadsim.simulate import simulate
@@ -38,16 +38,22 @@ def table2_section() -> Section:
     for body in ("aeroshell", "iad"):
         for name, values in comparison[body].items():
             if isinstance(values, dict):
+                fitted = "; ".join(values["fitted_by"]) or "not tuned: the prediction"
                 rows.append([body, name, f"{values['computed']:.4f}", f"{values['paper']:.4f}",
-                             f"{100 * values['relative_difference']:+.2f} %"])
+                             f"{100 * values['relative_difference']:+.2f} %", fitted])
     flow = comparison["flow"]
+    *_, prediction = table2_fit_summary(comparison)
     return Section(
-        "Table 2: modified Newtonian coefficients",
-        [f"Computed from the preset geometries at Mach {flow['mach']:g}, gamma "
-         f"{flow['gamma']:g} (C_p,max {flow['cp_max']:.4f}), {flow['panels']} panels, moments "
-         "about the attachment point C.", *(_cmq_bound_sentence(body, comparison[body])
-                                            for body in ("aeroshell", "iad"))],
-        [(["body", "quantity", "computed", "Table 2", "difference"], rows)])
+        "Table 2: modified Newtonian coefficients (fitted geometries)",
+        [f"Modified Newtonian coefficients of the preset geometries at Mach {flow['mach']:g}, "
+         f"gamma {flow['gamma']:g} (C_p,max {flow['cp_max']:.4f}), {flow['panels']} panels, "
+         "moments about the attachment point C. The paper gives the shapes only in words, so "
+         f"{len(TABLE2_FITS)} preset parameters (last column) were fitted to seven of the "
+         "eight entries: their agreement is a consistency check of the fit, not a "
+         "reproduction (docs/aerodynamics.md, section 5).", prediction,
+         _cmq_bound_sentence("aeroshell", comparison["aeroshell"])],
+        [(["body", "quantity", "computed", "Table 2", "difference", "fitted to match it"],
+          rows)])
 
 
 def _cmq_bound_sentence(body: str, rows: dict) -> str:
