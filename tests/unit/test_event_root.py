@@ -2,19 +2,24 @@
 where rounding lets it: a bracket of adjacent floats is an answer."""
 
 import jax.numpy as jnp
+import numpy as np
 import optimistix as optx
 import pytest
 
 from iadsim.backends import segment_program
 
-#: A late altitude crossing: h(t) - bound in metres at 1.5 km/s, root near t = 123.5 s, not
-#: a float (the offset below one ulp of t x 1500 m/s keeps it between two floats).
-T_ROOT_S = 123.456789
+#: A late altitude crossing: h(t) - bound in metres at 1.5 km/s, root half-way between the
+#: float T_S and the next one, so the margin at either float is 1500 m/s x ulp(T_S) / 2 =
+#: 1.1e-11 m, ten times optimistix's atol = 1e-12 whatever the rounding of the arithmetic
+#: (t - T_S is exact near T_S; the product errs by < 1e-25 m).
+T_S = 123.456789
 RATE_M_S = 1500.0
+HALF_STEP_M = 0.5 * RATE_M_S * float(np.spacing(T_S))
+T_ROOT_S = T_S + 0.5 * float(np.spacing(T_S))  # (not a float: rounds to T_S or its neighbour)
 
 
 def margin(t, args):
-    return RATE_M_S * t - RATE_M_S * T_ROOT_S - 3.3e-12
+    return RATE_M_S * (t - T_S) - HALF_STEP_M
 
 
 def solve(solver):
@@ -33,7 +38,7 @@ def test_a_bracket_of_adjacent_floats_ends_the_root_find():
     found = solve(segment_program._BracketBisection(rtol=1e-12, atol=1e-12))
     assert found.result == optx.RESULTS.successful
     assert int(found.stats["num_steps"]) < 64  # 50 halvings of 50 s reach ulp(123 s)
-    assert float(found.value) == pytest.approx(T_ROOT_S, rel=0.0, abs=4e-14)
+    assert abs(float(found.value) - T_ROOT_S) <= float(np.spacing(T_S))
 
 
 def test_an_order_one_margin_still_meets_the_plain_test():
