@@ -98,14 +98,67 @@ def flow_at_c(y, atmosphere, xp=np) -> Flow:
     )
 
 
-def aero_load(body: Body, alpha, pitch_rate, flow: Flow, xp=np):
-    """Aerodynamic force (x, z) and moment about C of one body, in its own axes (eq 24)."""
-    c_a, c_n, c_m = body.aero.coefficients(alpha, flow.mach, xp)
-    c_mq = body.aero.pitch_damping(alpha, flow.mach, xp)
-    qs = flow.dynamic_pressure_pa * body.reference_area_m2
-    rate = pitch_rate * body.reference_length_m / (2.0 * flow.speed_m_s)
+class PointFlow(NamedTuple):
+    """The flow seen by a body's moment reference point P (its own axes)."""
+
+    x_m: object  # P's x relative to C (forward)
+    alpha_rad: object
+    speed_m_s: object
+    dynamic_pressure_pa: object
+    mach: object
+
+
+def moment_reference_x_m(body: Body):
+    """x of the point the body's coefficients are about, relative to C [m] (0: C itself,
+    also for a model that does not say)."""
+    return getattr(body.aero, "moment_reference_x_m", 0.0)
+
+
+def normal_force_damping(aero, alpha_rad, mach, xp=np):
+    """C_NQ of a model about its reference point (0 for a model that has none)."""
+    if not hasattr(aero, "normal_force_damping"):
+        return 0.0
+    return aero.normal_force_damping(alpha_rad, mach, xp)
+
+
+def flow_at_reference(body: Body, u, w, pitch_rate, flow: Flow, xp=np) -> PointFlow:
+    """Angle of attack, speed, dynamic pressure and Mach at the body's reference point P.
+
+    ``u``, ``w``: velocity of C in the body's axes; ``pitch_rate``: the body's Q.
+
+    Notes
+    -----
+    P is on the body's axis at r_CP = (x_P, 0), so v_P = v_C + omega x r_CP has
+    u_P = u and w_P = w - Q x_P (a nose-up rate lifts a point ahead of C).  Density and
+    speed of sound are those at C.  |v_P| is written as |v_C| times the exact ratio
+    sqrt(1 + (w_P^2 - w^2) / |v_C|^2), which is 1 to the bit when P = C: a vehicle without
+    reference points gets the numbers it had before they existed.
+    """
+    x_p = moment_reference_x_m(body)
+    w_p = w - pitch_rate * x_p
+    ratio = xp.sqrt(1.0 + (w_p - w) * (w_p + w) / (flow.speed_m_s * flow.speed_m_s))
+    speed = flow.speed_m_s * ratio
+    return PointFlow(x_m=x_p, alpha_rad=xp.arctan2(w_p, u), speed_m_s=speed,
+                     dynamic_pressure_pa=0.5 * flow.density_kg_m3 * speed * speed,
+                     mach=flow.mach * ratio)
+
+
+def aero_load(body: Body, u, w, pitch_rate, flow: Flow, xp=np):
+    """Aerodynamic force (x, z) and moment about C of one body, in its own axes (eq 24).
+
+    ``u``, ``w``: velocity of C in the body's axes.  The coefficients are evaluated at the
+    body's moment reference point P (:func:`flow_at_reference`); the force is the same at
+    every point, and the moment moves to C as M_C = M_P + (r_CP x F)_y = M_P - x_P F_z.
+    """
+    point = flow_at_reference(body, u, w, pitch_rate, flow, xp)
+    c_a, c_n, c_m = body.aero.coefficients(point.alpha_rad, point.mach, xp)
+    c_mq = body.aero.pitch_damping(point.alpha_rad, point.mach, xp)
+    c_nq = normal_force_damping(body.aero, point.alpha_rad, point.mach, xp)
+    qs = point.dynamic_pressure_pa * body.reference_area_m2
+    rate = pitch_rate * body.reference_length_m / (2.0 * point.speed_m_s)
     moment = (c_m + c_mq * rate) * qs * body.reference_length_m
-    return (-c_a * qs, -c_n * qs), moment
+    force = (-c_a * qs, -(c_n + c_nq * rate) * qs)
+    return force, moment - point.x_m * force[1]
 
 
 def drag_cancelling_thrust(force, u, w, speed):
@@ -169,8 +222,9 @@ class EquationsOfMotion:
         shell, iad = self.vehicle.aeroshell, self.vehicle.iad
         flow = flow_at_c(y, self.atmosphere, xp)
         delta_theta = y[4] - y[5]
-        force, moment = aero_load(shell, flow.alpha_rad, y[2], flow, xp)
-        iad_force_own, iad_moment = aero_load(iad, flow.alpha_iad_rad, y[3], flow, xp)
+        force, moment = aero_load(shell, y[0], y[1], y[2], flow, xp)
+        iad_force_own, iad_moment = aero_load(iad, flow.u_iad_m_s, flow.w_iad_m_s, y[3], flow,
+                                              xp)
         iad_force = to_aeroshell_axes(iad_force_own, delta_theta, xp)
         scale = 1.0 if self.virtual_thrust else 0.0
         thrust = drag_cancelling_thrust(force, y[0], y[1], flow.speed_m_s)

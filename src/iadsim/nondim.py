@@ -5,17 +5,18 @@ import math
 import numpy as np
 
 from iadsim import checks
-from iadsim.aero.derivatives import static_slopes
+from iadsim.aero.derivatives import about_attachment
 from iadsim.dynamics import mass_matrix
 from iadsim.errors import InputError
 from iadsim.vehicle import Interface, Vehicle
 
 
 def combined_moment_slope_area_length(vehicle: Vehicle, mach: float) -> float:
-    """C_m,alpha,comb (S + S') d' = C_m,alpha S d + C_m,alpha' S' d'  [m^3 / rad]."""
+    """C_m,alpha,comb (S + S') d' = C_m,alpha S d + C_m,alpha' S' d'  [m^3 / rad], each
+    slope about C (moved from the body's moment reference point)."""
     total = 0.0
     for body in (vehicle.aeroshell, vehicle.iad):
-        _, cm_alpha = static_slopes(body.aero, mach)
+        cm_alpha = about_attachment(body, mach).cm_alpha
         total += cm_alpha * body.reference_area_m2 * body.reference_length_m
     return total
 

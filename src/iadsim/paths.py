@@ -22,7 +22,13 @@ import dataclasses
 import difflib
 
 from iadsim import config, presets
-from iadsim.config.aero import aero_to_table, geometry_from_table, geometry_to_table
+from iadsim.config.aero import (
+    LINEAR_OPTIONAL_KEYS,
+    REFERENCE_KEY,
+    aero_to_table,
+    geometry_from_table,
+    geometry_to_table,
+)
 from iadsim.errors import InputError
 from iadsim.solver_options import SolverOptions
 
@@ -46,7 +52,7 @@ def vehicle_preset_tables(name: str) -> dict:
     if vehicle is None:
         raise InputError("vehicle.preset", f"be one of {', '.join(presets.VEHICLES)}", name)
     return {body: {**_fields(getattr(vehicle, body), skip=("aero",)),
-                   "aero": aero_to_table(getattr(vehicle, body).aero)}
+                   "aero": _explicit_aero(aero_to_table(getattr(vehicle, body).aero), body)}
             for body in ("aeroshell", "iad")}
 
 
@@ -116,7 +122,13 @@ def explicit_tables(tables: dict) -> dict:
 
 
 def _explicit_aero(aero: dict, body: str) -> dict:
-    """A Newtonian aero table with its geometry preset written out as a table."""
+    """An aero table with its optional values written out (the moment reference point,
+    the linear model's C_NQ) and a Newtonian geometry preset written out as a table."""
+    if isinstance(aero, dict) and aero.get("model") in ("linear", "newtonian", "table"):
+        defaults = {REFERENCE_KEY: 0.0}
+        if aero["model"] == "linear":
+            defaults.update(dict.fromkeys(LINEAR_OPTIONAL_KEYS, 0.0))
+        aero = {**defaults, **aero}
     if not isinstance(aero, dict) or aero.get("model") != "newtonian" \
             or "geometry" not in aero:
         return copy.deepcopy(aero)

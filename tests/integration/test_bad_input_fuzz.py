@@ -77,7 +77,8 @@ def broken_configs(draw):
         return set_path(VALID, path, value), path
     if kind == "missing":
         path, _ = draw(st.sampled_from([leaf for leaf in LEAVES if leaf[0][-1] not in
-                                        ("rigid", "cmq", "name", "q_deg_s", "q_iad_deg_s")
+                                        ("rigid", "cmq", "name", "q_deg_s", "q_iad_deg_s",
+                                         "moment_reference_x_m", "cnq_per_rad")
                                         and leaf[0][0] != "solver"]))
         return set_path(VALID, path, DELETE), path
     path, _ = draw(st.sampled_from(LEAVES))

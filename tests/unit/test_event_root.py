@@ -4,7 +4,6 @@ where rounding lets it: a bracket of adjacent floats is an answer."""
 import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
-import pytest
 
 from iadsim.backends import segment_program
 

@@ -108,7 +108,45 @@ def test_table_model_from_file_and_inline(tmp_path):
     np.testing.assert_allclose(rebuilt.cmq, -model.cmq)
 
 
+def test_every_model_takes_a_moment_reference_point(tmp_path):
+    linear = {"model": "linear", "ca_max": 1.5, "cn_alpha_per_rad": 0.3,
+              "cm_alpha_per_rad": -0.2, "cmq_per_rad": -0.4, "cnq_per_rad": 0.25,
+              "moment_reference_x_m": -1.25}
+    model = aero_from_table(linear, "iad", ".", "unstable")
+    assert (model.moment_reference_x_m, model.cnq_per_rad, model.cmq_per_rad) == \
+        (-1.25, 0.25, 0.4)  # the cmq setting leaves C_NQ alone
+    assert aero_from_table(aero_to_table(model), "iad", ".", "stable") == model
+    # Newtonian: the same surface about P = 0.8 m ahead of C.  The moment of the normal
+    # force moves it: C_m(P) = C_m(C) - (x_P / d) C_N, C_A and C_N unchanged.
+    about_c = aero_from_table(NEWTONIAN, "iad", ".", "stable")
+    about_p = aero_from_table({**NEWTONIAN, "moment_reference_x_m": 0.8}, "iad", ".",
+                              "stable")
+    assert about_p.moment_reference_x_m == 0.8
+    np.testing.assert_allclose(about_p.cn, about_c.cn, rtol=1e-12)
+    np.testing.assert_allclose(about_p.cm, about_c.cm - 0.8 / about_c.reference_length_m
+                               * about_c.cn, rtol=1e-10, atol=1e-14)
+    assert aero_to_table(about_p)["moment_reference_x_m"] == 0.8
+    # Tables, from a file and inline, keep the point they are about.
+    write_aero_table_csv(tmp_path / "iad.csv", about_c)
+    from_file = aero_from_table({"model": "table", "file": "iad.csv",
+                                 "moment_reference_x_m": 0.8}, "iad", tmp_path, "stable")
+    assert from_file.moment_reference_x_m == 0.8
+    assert aero_to_table(from_file)["moment_reference_x_m"] == 0.8
+    inline = aero_to_table(TabulatedAero(alpha_deg=about_c.alpha_deg, mach=about_c.mach,
+                                         ca=about_c.ca, cn=about_c.cn, cm=about_c.cm,
+                                         cmq=about_c.cmq, moment_reference_x_m=-0.5))
+    assert aero_from_table(inline, "iad", ".", "stable").moment_reference_x_m == -0.5
+
+
 @pytest.mark.parametrize(("table", "field"), [
+    ({"model": "paper", "moment_reference_x_m": 1.0}, "aero.moment_reference_x_m"),
+    ({"model": "linear", "ca_max": 1.0, "cn_alpha_per_rad": 0.3, "cm_alpha_per_rad": -0.2,
+      "cmq_per_rad": 0.0, "moment_reference_x_m": "fore"}, "aero.moment_reference_x_m"),
+    ({"model": "linear", "ca_max": 1.0, "cn_alpha_per_rad": 0.3, "cm_alpha_per_rad": -0.2,
+      "cmq_per_rad": 0.0, "cnq_per_rad": math.inf}, "aero.cnq_per_rad"),
+    ({**NEWTONIAN, "moment_reference_x_m": [1.0]}, "aero.moment_reference_x_m"),
+    ({"model": "table", "file": "a.csv", "moment_reference_x_m": True},
+     "aero.moment_reference_x_m"),
     ({"model": "paper", "ca_max": 1.0}, "aero.ca_max"),
     ({"model": "newtonian", **{k: v for k, v in NEWTONIAN.items() if k != "model"},
       "colour": "red"}, "aero.colour"),

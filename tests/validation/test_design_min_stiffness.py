@@ -65,17 +65,3 @@ def test_sensitivities_match_finite_differences(trim, eta_hat):
             row.finite_difference), row
     elasticities = [abs(r.elasticity) for r in table]
     assert elasticities == sorted(elasticities, reverse=True)
-
-
-def test_hinge_shift_is_the_transfer_of_the_moment_reference(trim):
-    """Moving C forward by dx: x_cm -> x_cm - dx, C_m,alpha -> C_m,alpha - C_N,alpha dx/d."""
-    from iadsim.design.sensitivities import perturbed
-
-    s = presets.paper_scenario("constant-velocity", 1.0, 1.0, "neutral")
-    moved = perturbed(s.vehicle, "hinge.x_m", 0.1)
-    for name in ("aeroshell", "iad"):
-        before, after = getattr(s.vehicle, name), getattr(moved, name)
-        assert after.x_cm_m == pytest.approx(before.x_cm_m - 0.1)
-        assert after.aero.cm_alpha_per_rad == pytest.approx(
-            before.aero.cm_alpha_per_rad - before.aero.cn_alpha_per_rad * 0.1
-            / before.reference_length_m)

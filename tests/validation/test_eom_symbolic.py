@@ -3,12 +3,13 @@
 sympy.physics.mechanics builds the same planar system from scratch in an *inertial* frame:
 generalised coordinates X_C, h_C (inertial position of the attachment point C), theta and
 theta'; two rigid bodies with their mass and pitch inertia about their own centre of mass
-at (x_cm, z_cm) of their own frame; gravity at each centre of mass; a generic force at C
-per body (given in that body's axes); the aerodynamic pitching moments plus M_R on the
-aeroshell and minus M_R on the IAD.  Nothing in the reference side uses iadsim's mass
-matrix, its transport terms, its frame rotations or its load functions: the aerodynamic
-loads fed to both sides are recomputed here from the test's own aerodynamic model and the
-inertial velocity of C.
+at (x_cm, z_cm) of their own frame; gravity at each centre of mass; a generic force per
+body (given in that body's axes) at that body's moment reference point P (x_P on its axis,
+C itself when x_P = 0); the aerodynamic pitching moments about P plus M_R on the aeroshell
+and minus M_R on the IAD.  Nothing in the reference side uses iadsim's mass matrix, its
+transport terms, its frame rotations, its moment transfer or its load functions: the
+aerodynamic loads fed to both sides are recomputed here from the test's own aerodynamic
+model and the inertial velocity of P (v_C + omega x r_CP, in inertial components).
 
 The reference accelerations are solved in 40-digit arithmetic (mpmath) and converted from
 the inertial acceleration a of C to body-axis rates with du/dt = a.x - Q w,
@@ -22,7 +23,7 @@ N.y, which gives body x = (cos theta, sin theta) and body z = (sin theta, -cos t
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mpmath
 import numpy as np
@@ -59,6 +60,8 @@ class PolynomialAero:
     cm1: float
     cmq0: float
     cmq1: float
+    cnq0: float = 0.0
+    moment_reference_x_m: float = 0.0
 
     def coefficients(self, alpha_rad, mach, xp=np):
         c_a = self.ca0 + self.ca2 * alpha_rad**2 + self.ca_mach * mach
@@ -68,6 +71,9 @@ class PolynomialAero:
 
     def pitch_damping(self, alpha_rad, mach, xp=np):
         return self.cmq0 + self.cmq1 * alpha_rad
+
+    def normal_force_damping(self, alpha_rad, mach, xp=np):
+        return self.cnq0 + 0.0 * alpha_rad
 
 
 @dataclass(frozen=True)
@@ -89,18 +95,24 @@ class SimpleAtmosphere:
 ZERO_AERO = LinearAero(ca_max=0.0, cn_alpha_per_rad=0.0, cm_alpha_per_rad=0.0, cmq_per_rad=0.0)
 
 
-def random_aero(rng) -> PolynomialAero:
-    return PolynomialAero(
+def random_aero(rng, references: bool = False) -> PolynomialAero:
+    """Random coefficients; with ``references`` about a point P up to 3 m from C (either
+    side) and with a C_NQ."""
+    aero = PolynomialAero(
         ca0=rng.uniform(0.3, 1.8), ca2=rng.uniform(-1.0, 0.0), ca_mach=rng.uniform(-0.05, 0.05),
         cn1=rng.uniform(-0.5, 1.5), cn3=rng.uniform(-1.0, 1.0), cm0=rng.uniform(-0.02, 0.02),
         cm1=rng.uniform(-0.6, 0.1), cmq0=rng.uniform(-0.8, 0.4), cmq1=rng.uniform(-0.5, 0.5),
     )
+    if not references:
+        return aero
+    return replace(aero, cnq0=rng.uniform(-1.0, 1.0),
+                   moment_reference_x_m=rng.uniform(-3.0, 3.0))
 
 
-def random_vehicle(rng, aerodynamics: bool) -> Vehicle:
+def random_vehicle(rng, aerodynamics: bool, references: bool = False) -> Vehicle:
     """Non-paper mass properties, CM offsets with non-zero z for both bodies."""
     def body(mass, inertia, x_cm, z_cm, area, length):
-        aero = random_aero(rng) if aerodynamics else ZERO_AERO
+        aero = random_aero(rng, references) if aerodynamics else ZERO_AERO
         return Body(mass_kg=mass, inertia_kg_m2=inertia, x_cm_m=x_cm, z_cm_m=z_cm,
                     reference_area_m2=area, reference_length_m=length, aero=aero)
 
@@ -139,25 +151,35 @@ def inertial_velocity_of_c(y) -> np.ndarray:
     return y[0] * x_hat + y[1] * z_hat
 
 
+def reference_x(body) -> float:
+    return float(getattr(body.aero, "moment_reference_x_m", 0.0))
+
+
 def independent_loads(vehicle: Vehicle, atmosphere: SimpleAtmosphere, y, virtual_thrust: bool):
-    """(F_x, F_z) of each body in its own axes, aero moments about C, inertial thrust at C."""
+    """(F_x, F_z) of each body in its own axes, acting at its reference point P, aero
+    moments about P, inertial thrust at C."""
     v_c = inertial_velocity_of_c(y)
     speed = math.hypot(*v_c)
     density = float(atmosphere.density(y[6]))
-    q_dyn = 0.5 * density * speed**2
-    mach = speed / float(atmosphere.speed_of_sound(y[6]))
+    sound = float(atmosphere.speed_of_sound(y[6]))
     out = {}
     thrust = np.zeros(2)
     for name, body, theta, rate in (("shell", vehicle.aeroshell, y[4], y[2]),
                                     ("iad", vehicle.iad, y[5], y[3])):
         x_hat, z_hat = body_axes(theta)
-        alpha = math.atan2(v_c @ z_hat, v_c @ x_hat)  # velocity of C in this body's axes
+        # d(x_hat)/dt = theta-dot (-sin, cos) = -rate z_hat: the velocity of P = C + x_P x_hat.
+        v_p = v_c - reference_x(body) * rate * z_hat
+        speed_p = math.hypot(*v_p)
+        alpha = math.atan2(v_p @ z_hat, v_p @ x_hat)  # velocity of P in this body's axes
+        mach = speed_p / sound
         c_a, c_n, c_m = body.aero.coefficients(alpha, mach, np)
         c_mq = body.aero.pitch_damping(alpha, mach, np)
-        qs = q_dyn * body.reference_area_m2
-        force = (-c_a * qs, -c_n * qs)
-        moment = (c_m + c_mq * rate * body.reference_length_m / (2.0 * speed)) * qs \
-            * body.reference_length_m
+        c_nq = body.aero.normal_force_damping(alpha, mach, np) \
+            if hasattr(body.aero, "normal_force_damping") else 0.0
+        qs = 0.5 * density * speed_p**2 * body.reference_area_m2
+        rate_hat = rate * body.reference_length_m / (2.0 * speed_p)
+        force = (-c_a * qs, -(c_n + c_nq * rate_hat) * qs)
+        moment = (c_m + c_mq * rate_hat) * qs * body.reference_length_m
         out[name] = (force, moment)
         if virtual_thrust:  # cancel this body's drag: its force component along v_C
             force_inertial = force[0] * x_hat + force[1] * z_hat
@@ -168,7 +190,7 @@ def independent_loads(vehicle: Vehicle, atmosphere: SimpleAtmosphere, y, virtual
 # ---------------------------------------------------------------------------------------
 # Kane's-method models.
 
-_PARAMS = sp.symbols("m1 m2 I1 I2 x1 z1 x2 z2 g kappa eta")
+_PARAMS = sp.symbols("m1 m2 I1 I2 x1 z1 x2 z2 g kappa eta xP1 xP2")
 _LOADS = sp.symbols("Fx1 Fz1 Fx2 Fz2 M1 M2 T_X T_h")
 
 
@@ -177,7 +199,7 @@ def two_body_model():
     """Mass matrix and forcing of the hinged pair in (dX/dt, dh/dt, dtheta/dt, dtheta'/dt)."""
     X, h, th, thp = me.dynamicsymbols("X h theta theta_p")
     uX, uh, uq, uqp = me.dynamicsymbols("u_X u_h u_q u_qp")
-    m1, m2, I1, I2, x1, z1, x2, z2, g, kappa, eta = _PARAMS
+    m1, m2, I1, I2, x1, z1, x2, z2, g, kappa, eta, xp1, xp2 = _PARAMS
     Fx1, Fz1, Fx2, Fz2, M1, M2, TX, Th = _LOADS
 
     N = me.ReferenceFrame("N")
@@ -193,6 +215,10 @@ def two_body_model():
     G1.v2pt_theory(C, N, A)
     G2 = C.locatenew("G2", x2 * B.x + z2 * B.z)
     G2.v2pt_theory(C, N, B)
+    P1 = C.locatenew("P1", xp1 * A.x)
+    P1.v2pt_theory(C, N, A)
+    P2 = C.locatenew("P2", xp2 * B.x)
+    P2.v2pt_theory(C, N, B)
     shell = me.RigidBody("shell", G1, A, m1, (me.inertia(A, 0, I1, 0), G1))
     iad = me.RigidBody("iad", G2, B, m2, (me.inertia(B, 0, I2, 0), G2))
 
@@ -200,7 +226,9 @@ def two_body_model():
     loads = [
         (G1, m1 * g * N.z),
         (G2, m2 * g * N.z),
-        (C, Fx1 * A.x + Fz1 * A.z + Fx2 * B.x + Fz2 * B.z + TX * N.x - Th * N.z),
+        (P1, Fx1 * A.x + Fz1 * A.z),
+        (P2, Fx2 * B.x + Fz2 * B.z),
+        (C, TX * N.x - Th * N.z),
         (A, (M1 + m_r) * A.y),
         (B, (M2 - m_r) * B.y),
     ]
@@ -230,7 +258,7 @@ def locked_model():
     """
     X, h, th = me.dynamicsymbols("X h theta")
     uX, uh, uq = me.dynamicsymbols("u_X u_h u_q")
-    m1, m2, I1, I2, x1, z1, x2, z2, g, _, _ = _PARAMS
+    m1, m2, I1, I2, x1, z1, x2, z2, g, _, _, xp1, xp2 = _PARAMS
     Fx1, Fz1, Fx2, Fz2, M1, M2, TX, Th = _LOADS
     dth = sp.Symbol("delta_theta")
 
@@ -251,10 +279,16 @@ def locked_model():
     C.set_vel(N, uX * N.x - uh * N.z)
     G = C.locatenew("G", r_c)
     G.v2pt_theory(C, N, A)
+    P1 = C.locatenew("P1", xp1 * A.x)
+    P1.v2pt_theory(C, N, A)
+    P2 = C.locatenew("P2", xp2 * B.x)
+    P2.v2pt_theory(C, N, A)  # B is fixed in A
     pair = me.RigidBody("pair", G, A, total, (me.inertia(A, 0, inertia_c, 0), G))
     loads = [
         (G, total * g * N.z),
-        (C, Fx1 * A.x + Fz1 * A.z + Fx2 * B.x + Fz2 * B.z + TX * N.x - Th * N.z),
+        (P1, Fx1 * A.x + Fz1 * A.z),
+        (P2, Fx2 * B.x + Fz2 * B.z),
+        (C, TX * N.x - Th * N.z),
         (A, (M1 + M2) * A.y),
     ]
     kane = me.KanesMethod(N, q_ind=[X, h, th], u_ind=[uX, uh, uq],
@@ -273,7 +307,7 @@ def parameter_values(vehicle: Vehicle, gravity_m_s2: float):
     s, i = vehicle.aeroshell, vehicle.iad
     return (s.mass_kg, i.mass_kg, s.inertia_kg_m2, i.inertia_kg_m2, s.x_cm_m, s.z_cm_m,
             i.x_cm_m, i.z_cm_m, gravity_m_s2, vehicle.interface.kappa_nm_per_rad,
-            vehicle.interface.eta_nms_per_rad)
+            vehicle.interface.eta_nms_per_rad, reference_x(s), reference_x(i))
 
 
 def load_values(loads, thrust):
@@ -334,21 +368,23 @@ def relative_errors(actual, reference):
 # Tests.
 
 SCENARIOS = {
-    # name: (aerodynamics on, virtual thrust on)
-    "spring-damper-gravity-only": (False, False),
-    "aero-spring-damper-gravity": (True, False),
-    "aero-with-virtual-thrust": (True, True),
+    # name: (aerodynamics on, virtual thrust on, coefficients about points P away from C)
+    "spring-damper-gravity-only": (False, False, False),
+    "aero-spring-damper-gravity": (True, False, False),
+    "aero-with-virtual-thrust": (True, True, False),
+    "aero-about-reference-points": (True, False, True),
+    "aero-about-reference-points-with-virtual-thrust": (True, True, True),
 }
 
 
 @pytest.mark.parametrize("scenario", list(SCENARIOS))
 def test_accelerations_match_kane_derivation(scenario):
-    aerodynamics, thrust_on = SCENARIOS[scenario]
+    aerodynamics, thrust_on, references = SCENARIOS[scenario]
     rng = np.random.default_rng(20240611 + len(scenario))
     atmosphere = SimpleAtmosphere()
     worst = 0.0
     for _ in range(N_STATES):
-        vehicle = random_vehicle(rng, aerodynamics)
+        vehicle = random_vehicle(rng, aerodynamics, references)
         gravity = rng.uniform(1.0, 10.0)
         y = random_state(rng)
         eom = EquationsOfMotion(vehicle, atmosphere, gravity, thrust_on)
@@ -375,12 +411,21 @@ def test_state_derivative_kinematic_rows():
                                    atol=1e-12)
 
 
-def test_loads_of_iadsim_match_independent_loads():
+def moment_about_c(force, moment_p, x_p, ex, ez):
+    """M_C = M_P + (r_CP x F)_y in inertial (X, h) components: N = (X, 0, -h) gives
+    (r x F)_y = r_X F_h - r_h F_X."""
+    r = x_p * ex
+    f = force[0] * ex + force[1] * ez
+    return moment_p + r[0] * f[1] - r[1] * f[0]
+
+
+@pytest.mark.parametrize("references", [False, True], ids=["about-c", "about-p"])
+def test_loads_of_iadsim_match_independent_loads(references):
     """Localises a failure of the test above: the load terms themselves (aeroshell axes)."""
     rng = np.random.default_rng(11)
     atmosphere = SimpleAtmosphere()
     for _ in range(N_STATES):
-        vehicle = random_vehicle(rng, aerodynamics=True)
+        vehicle = random_vehicle(rng, aerodynamics=True, references=references)
         y = random_state(rng)
         loads = EquationsOfMotion(vehicle, atmosphere, 0.0, True).loads(y)
         mine, thrust = independent_loads(vehicle, atmosphere, y, True)
@@ -394,8 +439,11 @@ def test_loads_of_iadsim_match_independent_loads():
                                    inertial(mine["shell"][0], x_hat, z_hat), rtol=1e-12)
         np.testing.assert_allclose(inertial(loads.iad_aero_force, x_hat, z_hat),
                                    inertial(mine["iad"][0], x_iad, z_iad), rtol=1e-12)
-        np.testing.assert_allclose([loads.aero_moment, loads.iad_aero_moment],
-                                   [mine["shell"][1], mine["iad"][1]], rtol=1e-12)
+        expected = [moment_about_c(*mine["shell"], reference_x(vehicle.aeroshell), x_hat,
+                                   z_hat),
+                    moment_about_c(*mine["iad"], reference_x(vehicle.iad), x_iad, z_iad)]
+        np.testing.assert_allclose([loads.aero_moment, loads.iad_aero_moment], expected,
+                                   rtol=1e-12)
         total_thrust = inertial(loads.thrust_force, x_hat, z_hat) + inertial(
             loads.iad_thrust_force, x_hat, z_hat)
         np.testing.assert_allclose(total_thrust, thrust, rtol=1e-10,
@@ -409,7 +457,7 @@ def test_locked_hinge_matches_single_rigid_body():
     worst = 0.0
     for k in range(N_STATES):
         thrust_on = bool(k % 2)
-        vehicle = random_vehicle(rng, aerodynamics=True).locked()
+        vehicle = random_vehicle(rng, aerodynamics=True, references=k >= N_STATES // 2).locked()
         gravity = rng.uniform(1.0, 10.0)
         y = random_state(rng, locked=True)
         eom = EquationsOfMotion(vehicle, atmosphere, gravity, thrust_on)

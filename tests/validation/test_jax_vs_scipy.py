@@ -153,9 +153,21 @@ def test_linearised_eigenvalues_match_linear_modes(case):
                                                                   rel=1e-5, abs=1e-6)
 
 
-def test_the_vector_field_is_the_numpy_one():
+def _reference_point_spec():
+    """Free flight with both bodies' coefficients about points away from C (sweep paths)."""
+    shell, iad = ("vehicle.aeroshell.aero.moment_reference_x_m",
+                  "vehicle.iad.aero.moment_reference_x_m")
+    return SweepSpec.of_preset("free-flight", points=(
+        Axis(KAPPA, (0.5, 3.0, 30.0)), Axis(ETA, (0.5, 1.0, 2.0)),
+        Axis(shell, (-0.4, 0.7, 0.0)), Axis(iad, (1.5, -2.0, 0.3)),
+        Axis("vehicle.cmq", ("stable", "unstable", "stable"))))
+
+
+@pytest.mark.parametrize("make_spec", [lambda: _spec("free-flight"), _reference_point_spec],
+                         ids=["paper", "reference-points"])
+def test_the_vector_field_is_the_numpy_one(make_spec):
     """Same EquationsOfMotion, two namespaces: derivatives agree to round-off."""
-    spec = _spec("free-flight")
+    spec = make_spec()
     batch, found, where = build_batch(spec, np.arange(spec.size))
     from iadsim.simulate import equations_for
 

@@ -12,16 +12,25 @@ CMQ_SETTINGS = ("stable", "neutral", "unstable")
 
 @dataclass(frozen=True)
 class LinearAero:
-    """Linear aerodynamics about the attachment point C (docs/theory.md D3).
+    """Linear aerodynamics about a moment reference point P on the body's axis
+    (docs/theory.md D3; P = C, the attachment point, unless given).
 
     Parameters
     ----------
     ca_max
         Axial-force coefficient at zero angle of attack (Table 2 "Max C_A").
     cn_alpha_per_rad, cm_alpha_per_rad
-        Normal-force and pitching-moment slopes about C [1/rad].
+        Normal-force and pitching-moment slopes about P [1/rad].
     cmq_per_rad
-        Pitch-damping coefficient about C, dC_m / d(Q d / 2V) [1/rad].
+        Pitch-damping coefficient about P (rotation about P), dC_m / d(Q d / 2V) [1/rad].
+    cnq_per_rad
+        Normal force due to pitch rate about P, dC_N / d(Q d / 2V) [1/rad] (default 0, the
+        paper's model).  Moving the reference point by l d creates one of -2 l C_N,alpha
+        (:func:`iadsim.aero.newtonian.transfer_small_alpha`); the cmq setting leaves it as
+        it is.
+    moment_reference_x_m
+        x of P in the body frame relative to C [m] (x forward, as ``Body.x_cm_m``); 0 is C.
+        alpha is P's angle of attack, from P's velocity (docs/theory.md, "Loads").
 
     Notes
     -----
@@ -33,12 +42,16 @@ class LinearAero:
     cn_alpha_per_rad: float
     cm_alpha_per_rad: float
     cmq_per_rad: float
+    cnq_per_rad: float = 0.0
+    moment_reference_x_m: float = 0.0
 
     def __post_init__(self) -> None:
         checks.non_negative("ca_max", self.ca_max)
         checks.finite("cn_alpha_per_rad", self.cn_alpha_per_rad)
         checks.finite("cm_alpha_per_rad", self.cm_alpha_per_rad)
         checks.finite("cmq_per_rad", self.cmq_per_rad)
+        checks.finite("cnq_per_rad", self.cnq_per_rad)
+        checks.finite("moment_reference_x_m", self.moment_reference_x_m)
 
     def coefficients(self, alpha_rad, mach, xp=np):
         c_a = self.ca_max * xp.cos(alpha_rad) ** 2
@@ -48,6 +61,10 @@ class LinearAero:
 
     def pitch_damping(self, alpha_rad, mach, xp=np):
         return self.cmq_per_rad + 0.0 * alpha_rad
+
+    def normal_force_damping(self, alpha_rad, mach, xp=np):
+        """C_NQ about P [per rad of Q d / (2 V)]."""
+        return self.cnq_per_rad + 0.0 * alpha_rad
 
     def with_cmq_setting(self, setting: str, stable_cmq_per_rad: float) -> "LinearAero":
         """Copy with C_mQ set to the paper's stable / neutral / unstable choice."""

@@ -413,13 +413,15 @@ def _grid(field: str, values, low: float, high: float) -> np.ndarray:
 
 
 def coefficient_table(geometry, alpha_deg, mach, *, gamma: float | None = None,
-                      cp_max: float | None = None,
-                      panels: int = DEFAULT_PANELS) -> CoefficientTable:
+                      cp_max: float | None = None, panels: int = DEFAULT_PANELS,
+                      moment_reference_x_m: float = 0.0) -> CoefficientTable:
     """Newtonian coefficient table of ``geometry`` (any shape with ``profile(panels)``).
 
     Exactly one of ``gamma`` (C_p,max from the pitot formula at each Mach) or ``cp_max``
     (a user value, the same at every Mach) must be given.  Coefficients are proportional
-    to C_p,max, so the surface integrals are done once and scaled per Mach.
+    to C_p,max, so the surface integrals are done once and scaled per Mach.  They are about
+    the point ``moment_reference_x_m`` ahead of the geometry's reference station (its C):
+    the station ``reference_station_m - moment_reference_x_m`` (stations are measured aft).
     """
     alpha = _grid("alpha_deg", alpha_deg, 0.0, 180.0)
     if alpha[0] != 0.0:
@@ -434,6 +436,8 @@ def coefficient_table(geometry, alpha_deg, mach, *, gamma: float | None = None,
     else:
         stagnation = np.full(machs.shape, checks.positive("cp_max", cp_max))
     profile = geometry.profile(panels)
+    if checks.finite("moment_reference_x_m", moment_reference_x_m) != 0.0:
+        profile = profile.with_reference(profile.reference_station_m - moment_reference_x_m)
     unit = newtonian_coefficients(profile, np.radians(alpha), 1.0)
 
     def grid(values):

@@ -52,8 +52,8 @@ class TabulatedAero:
     mach
         Mach numbers, strictly increasing (one value: no Mach dependence).
     ca, cn, cm, cmq
-        Coefficients, shape (len(alpha_deg), len(mach)); moments about the body's C, cmq per
-        rad of Q d / (2 V).
+        Coefficients, shape (len(alpha_deg), len(mach)); moments about the moment reference
+        point P, cmq per rad of Q d / (2 V) for rotation about P; alpha is P's.
     has_cmq
         False when the source had no pitch-damping data (``cmq`` is then zero and only the
         "neutral" setting applies).
@@ -66,6 +66,9 @@ class TabulatedAero:
     source
         The config table that built the model (written back by
         :func:`iadsim.config.aero.aero_to_table`).
+    moment_reference_x_m
+        x of P in the body frame relative to C [m] (x forward, as ``Body.x_cm_m``); 0 is C
+        (docs/theory.md, "Loads").
 
     Notes
     -----
@@ -88,8 +91,10 @@ class TabulatedAero:
     reference_area_m2: float | None = None
     reference_length_m: float | None = None
     source: dict | None = field(default=None, repr=False)
+    moment_reference_x_m: float = 0.0
 
     def __post_init__(self) -> None:
+        checks.finite("moment_reference_x_m", self.moment_reference_x_m)
         alpha = np.atleast_1d(np.asarray(self.alpha_deg, dtype=float))
         mach = np.atleast_1d(np.asarray(self.mach, dtype=float))
         for name, grid in (("alpha_deg", alpha), ("mach", mach)):
@@ -152,14 +157,16 @@ class TabulatedAero:
     # ------------------------------------------------------------------ construction
 
     @classmethod
-    def from_coefficient_table(cls, table, source: dict | None = None) -> "TabulatedAero":
+    def from_coefficient_table(cls, table, source: dict | None = None,
+                               moment_reference_x_m: float = 0.0) -> "TabulatedAero":
         """Model from a :class:`iadsim.aero.newtonian.CoefficientTable` (with its exact
-        alpha-slopes)."""
+        alpha-slopes), computed about the point ``moment_reference_x_m`` ahead of C."""
         return cls(alpha_deg=table.alpha_deg, mach=table.mach, ca=table.ca, cn=table.cn,
                    cm=table.cm, cmq=table.cmq, has_cmq=True,
                    slopes=(table.ca_alpha, table.cn_alpha, table.cm_alpha),
                    reference_area_m2=table.reference_area_m2,
-                   reference_length_m=table.reference_length_m, source=source)
+                   reference_length_m=table.reference_length_m, source=source,
+                   moment_reference_x_m=moment_reference_x_m)
 
     def with_cmq_setting(self, setting: str) -> "TabulatedAero":
         """Copy with the pitch-damping setting applied to the table's own C_mQ.
@@ -183,11 +190,13 @@ class TabulatedAero:
     def tree_flatten(self):
         """Children and static data for ``jax.tree_util.register_pytree_node_class``.
 
-        The children are the arrays evaluation reads (alpha grid, its inverse steps, the
-        Hermite cubics, the Mach grid); a batch of same-shaped tables stacks along a leading
-        axis.  Nothing here imports JAX: a compiled backend registers the class.
+        The children are what evaluation reads (alpha grid, its inverse steps, the Hermite
+        cubics, the Mach grid, the moment reference point); a batch of same-shaped tables
+        stacks along a leading axis.  Nothing here imports JAX: a compiled backend
+        registers the class.
         """
-        children = (self._alpha_rad, self._inverse_step, self._cubic, self.mach)
+        children = (self._alpha_rad, self._inverse_step, self._cubic, self.mach,
+                    self.moment_reference_x_m)
         return children, (self.has_cmq, self._cmq_is_zero)
 
     @classmethod
@@ -198,8 +207,8 @@ class TabulatedAero:
         for name in ("alpha_deg", "ca", "cn", "cm", "cmq", "slopes", "reference_area_m2",
                      "reference_length_m", "source"):
             object.__setattr__(model, name, None)
-        for name, value in zip(("_alpha_rad", "_inverse_step", "_cubic", "mach"), children,
-                               strict=True):
+        for name, value in zip(("_alpha_rad", "_inverse_step", "_cubic", "mach",
+                                "moment_reference_x_m"), children, strict=True):
             object.__setattr__(model, name, value)
         object.__setattr__(model, "has_cmq", static[0])
         object.__setattr__(model, "_cmq_is_zero", static[1])
@@ -226,13 +235,13 @@ class TabulatedAero:
         return c[..., 0, :] + t * (c[..., 1, :] + t * (c[..., 2, :] + t * c[..., 3, :]))
 
     def coefficients(self, alpha_rad, mach, xp=np):
-        """(C_A, C_N, C_m) about C at angle of attack ``alpha_rad`` and Mach ``mach``."""
+        """(C_A, C_N, C_m) about P at P's angle of attack ``alpha_rad`` and Mach ``mach``."""
         values = self._interpolate(alpha_rad, mach, xp)
         sign = xp.sign(alpha_rad)
         return values[..., 0], sign * values[..., 1], sign * values[..., 2]
 
     def pitch_damping(self, alpha_rad, mach, xp=np):
-        """C_mQ about C [per rad of Q d / (2 V)], even in alpha."""
+        """C_mQ about P [per rad of Q d / (2 V)], even in alpha."""
         if self._cmq_is_zero:  # a property of the table, not of the traced arguments
             return 0.0 * xp.asarray(alpha_rad) * xp.asarray(mach)
         return self._interpolate(alpha_rad, mach, xp)[..., 3]
@@ -266,7 +275,8 @@ def read_aero_table_csv(path: Path | str, source: dict | None = None) -> Tabulat
 
     One row per (alpha, Mach) point, in any order; together the rows must cover the full
     grid (every alpha at every Mach) exactly once.  Lines starting with ``#`` are comments.
-    Coefficients are about the attachment point C with the simulator's signs
+    Coefficients are about the moment reference point (C unless the config's
+    ``moment_reference_x_m`` says otherwise) with the simulator's signs
     (docs/aerodynamics.md); alpha_deg >= 0 starting at 0.
     """
     path = Path(path)

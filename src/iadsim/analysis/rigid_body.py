@@ -12,12 +12,13 @@ The pair's coefficients are summed over both bodies and moved from the attachmen
 to the pair's centre of mass, a distance l aft of C:
 
     C_m,alpha(CM) = C_m,alpha(C) + (l/d) C_F,alpha,
-    C_mq(CM)      = C_mQ(C) - (2 l / d) C_m,alpha(CM),
+    C_mq(CM)      = C_mQ(C) + (l / d) C_NQ(C) - (2 l / d) C_m,alpha(CM),
 
-where C_F,alpha = C_N,alpha in free flight.  With the constant-velocity case's virtual
-thrust (acting at C, cancelling the drag along the velocity of C) only the lift acts at C,
-so C_F,alpha = C_L,alpha = C_N,alpha - C_A there.  The rate term comes from alpha at C
-being alpha(CM) - Q l / V.  The model has no alpha-dot derivative (C_m,alpha-dot = 0).
+where C_F,alpha = C_N,alpha in free flight (C_NQ(C) is zero unless a body's coefficients
+are given about a point other than C, or its model has one).  With the constant-velocity
+case's virtual thrust (acting at C, cancelling the drag along the velocity of C) only the
+lift acts at C, so C_F,alpha = C_L,alpha = C_N,alpha - C_A there.  The rate term comes from
+alpha at C being alpha(CM) - Q l / V.  The model has no alpha-dot derivative (C_m,alpha-dot = 0).
 Derivations: docs/analysis.md.
 """
 
@@ -28,7 +29,7 @@ import numpy as np
 from scipy import special
 
 from iadsim import checks
-from iadsim.aero.derivatives import axial_at_zero, damping_at_zero, static_slopes
+from iadsim.aero.derivatives import about_attachment
 from iadsim.analysis.regime import oscillation_peaks
 from iadsim.errors import InputError
 from iadsim.vehicle import Vehicle
@@ -99,10 +100,14 @@ def locked_coefficients(vehicle: Vehicle, mach: float, *, virtual_thrust: bool =
 
     Notes
     -----
-    Dimensional sums (per unit dynamic pressure): normal slope sum S_i C_N,alpha,i, axial
-    sum S_i C_A,i(0), moment slope about C sum S_i d_i C_m,alpha,i, rate term
-    sum S_i d_i^2 C_mQ,i / 2 (per Q / V).  A force at C, a distance l ahead of the CM,
-    adds l F to the moment about the CM; alpha at C is alpha(CM) - Q l / V.  Both bodies'
+    Each body's derivatives are first moved from its moment reference point to C
+    (:func:`iadsim.aero.derivatives.about_attachment`).  Dimensional sums (per unit dynamic
+    pressure): normal slope sum S_i C_N,alpha,i, axial sum S_i C_A,i(0), moment slope about
+    C sum S_i d_i C_m,alpha,i, rate terms sum S_i d_i^2 C_mQ,i / 2 and
+    sum S_i d_i C_NQ,i / 2 (per Q / V).  A force at C, a distance l ahead of the CM, adds
+    l F to the moment about the CM; alpha at C is alpha(CM) - Q l / V.  The force's own
+    rate terms (C_NQ, and -l C_N,alpha from alpha at C) are left out of the path equation,
+    as in the closed forms.  Both bodies'
     CMs lie on the centreline in the paper's vehicle; an off-axis CM is rejected.
     """
     shell, iad = vehicle.aeroshell, vehicle.iad
@@ -113,18 +118,19 @@ def locked_coefficients(vehicle: Vehicle, mach: float, *, virtual_thrust: bool =
     x_cm = (shell.mass_kg * shell.x_cm_m + iad.mass_kg * iad.x_cm_m) / mass
     inertia = sum(body.inertia_kg_m2 + body.mass_kg * (body.x_cm_m - x_cm) ** 2
                   for body in (shell, iad))
-    normal = axial = moment = rate = 0.0
+    normal = axial = moment = rate = rate_normal = 0.0
     for body in (shell, iad):
-        c_n_alpha, c_m_alpha = static_slopes(body.aero, mach)
+        at_c = about_attachment(body, mach)
         area, length = body.reference_area_m2, body.reference_length_m
-        normal += area * c_n_alpha
-        axial += area * axial_at_zero(body.aero, mach)
-        moment += area * length * c_m_alpha
-        rate += area * length**2 * damping_at_zero(body.aero, mach) / 2.0
+        normal += area * at_c.cn_alpha
+        axial += area * at_c.ca_zero
+        moment += area * length * at_c.cm_alpha
+        rate += area * length**2 * at_c.cmq / 2.0
+        rate_normal += area * length * at_c.cnq / 2.0
     lift = normal - axial
     offset = -x_cm  # l > 0: CM aft of C
     moment_cm = moment + offset * (lift if virtual_thrust else normal)
-    rate_cm = rate - offset * moment_cm
+    rate_cm = rate + offset * rate_normal - offset * moment_cm
     area_ref, length_ref = shell.reference_area_m2 + iad.reference_area_m2, \
         iad.reference_length_m
     return RigidBodyCoefficients(

@@ -24,6 +24,12 @@ The run's cmq setting ("stable", "neutral", "unstable") acts on every model the 
 tabulated one), "neutral" makes it zero, "unstable" flips its sign.  A table without a cmq
 column accepts only "neutral".
 
+Every model but "paper" also takes ``moment_reference_x_m`` (default 0): the point P on the
+body's axis that its coefficients are about, as x relative to C in the body's frame (x
+forward, like ``x_cm_m``).  alpha is P's, and the moment is moved from P to C in flight
+(docs/theory.md, "Loads").  A Newtonian model computes its coefficients about P.  The
+linear model also takes ``cnq_per_rad`` (default 0), the normal force due to pitch rate.
+
 Unknown keys raise :class:`InputError` naming ``aero.<key>``.  Nothing is evaluated: TOML
 values are checked as numbers, strings and arrays only.
 """
@@ -47,6 +53,9 @@ from iadsim.presets.paper_geometry import BODIES, GEOMETRY_PRESETS, paper_geomet
 
 MODELS = ("paper", "linear", "newtonian", "table")
 LINEAR_KEYS = ("ca_max", "cn_alpha_per_rad", "cm_alpha_per_rad", "cmq_per_rad")
+LINEAR_OPTIONAL_KEYS = ("cnq_per_rad",)
+#: The moment reference point P, accepted by every model but "paper".
+REFERENCE_KEY = "moment_reference_x_m"
 NEWTONIAN_KEYS = ("geometry", "mach", "gamma", "cp_max", "alpha_max_deg", "alpha_step_deg",
                   "panels")
 TABLE_ARRAYS = ("alpha_deg", "mach", "ca", "cn", "cm", "cmq")
@@ -258,13 +267,21 @@ def aero_from_table(table: dict, body: str, base_dir: Path | str = ".",
     return _table(table, base_dir, cmq)
 
 
+def _reference(table: dict) -> float:
+    return _number(table.get(REFERENCE_KEY, 0.0), f"aero.{REFERENCE_KEY}")
+
+
 def _linear(table: dict, cmq: str) -> LinearAero:
-    checks.known_keys(table, ("model",) + LINEAR_KEYS, "aero")
+    checks.known_keys(table, ("model", REFERENCE_KEY) + LINEAR_KEYS + LINEAR_OPTIONAL_KEYS,
+                      "aero")
     values = {}
     for name in LINEAR_KEYS:
         if name not in table:
             raise InputError(f"aero.{name}", "be given for a linear model", "missing")
         values[name] = _number(table[name], f"aero.{name}")
+    for name in LINEAR_OPTIONAL_KEYS + (REFERENCE_KEY,):
+        if name in table:
+            values[name] = _number(table[name], f"aero.{name}")
     try:
         model = LinearAero(**values)
     except InputError as error:
@@ -287,7 +304,7 @@ def _newtonian_cached(key: str) -> TabulatedAero:
 
 
 def _derive_newtonian(table: dict, body: str, base_dir: Path, cmq: str) -> TabulatedAero:
-    checks.known_keys(table, ("model",) + NEWTONIAN_KEYS, "aero")
+    checks.known_keys(table, ("model", REFERENCE_KEY) + NEWTONIAN_KEYS, "aero")
     for name in ("geometry", "mach"):
         if name not in table:
             raise InputError(f"aero.{name}", "be given for a newtonian model", "missing")
@@ -302,19 +319,22 @@ def _derive_newtonian(table: dict, body: str, base_dir: Path, cmq: str) -> Tabul
     alpha_step = _number(table.get("alpha_step_deg", DEFAULT_ALPHA_STEP_DEG),
                          "aero.alpha_step_deg")
     panels = _integer(table.get("panels", DEFAULT_PANELS), "aero.panels")
+    reference = _reference(table)
     try:
         coefficients = coefficient_table(geometry, alpha_grid_deg(alpha_max, alpha_step), mach,
-                                         gamma=gamma, cp_max=cp_max, panels=panels)
+                                         gamma=gamma, cp_max=cp_max, panels=panels,
+                                         moment_reference_x_m=reference)
     except InputError as error:
         raise error.within("aero") from None
     source = copy.deepcopy(table)
     if isinstance(source["geometry"], str) and source["geometry"] == "paper":
         source["geometry"] = f"paper-{body}"
-    return _with_cmq(TabulatedAero.from_coefficient_table(coefficients, source), cmq)
+    return _with_cmq(TabulatedAero.from_coefficient_table(coefficients, source, reference), cmq)
 
 
 def _table(table: dict, base_dir: Path, cmq: str) -> TabulatedAero:
-    checks.known_keys(table, ("model", "file") + TABLE_ARRAYS, "aero")
+    checks.known_keys(table, ("model", "file", REFERENCE_KEY) + TABLE_ARRAYS, "aero")
+    reference = _reference(table)
     inline = [name for name in TABLE_ARRAYS if name in table]
     if ("file" in table) == bool(inline):
         raise InputError("aero.file", "be given, or the arrays alpha_deg, mach, ca, cn, cm "
@@ -322,7 +342,10 @@ def _table(table: dict, base_dir: Path, cmq: str) -> TabulatedAero:
     if "file" in table:
         path = _resolve(_string(table["file"], "aero.file"), base_dir)
         source = {"model": "table", "file": str(path.resolve())}
-        return _with_cmq(read_aero_table_csv(path, source), cmq)
+        if REFERENCE_KEY in table:
+            source[REFERENCE_KEY] = reference
+        model = read_aero_table_csv(path, source)
+        return _with_cmq(dataclasses.replace(model, moment_reference_x_m=reference), cmq)
     for name in TABLE_ARRAYS[:-1]:
         if name not in table:
             raise InputError(f"aero.{name}", "be given with the other table arrays", "missing")
@@ -335,7 +358,8 @@ def _table(table: dict, base_dir: Path, cmq: str) -> TabulatedAero:
     arrays.setdefault("cmq", np.zeros(shape))
     try:
         model = TabulatedAero(alpha_deg=alpha, mach=mach, has_cmq=has_cmq,
-                              source=copy.deepcopy(table), **arrays)
+                              source=copy.deepcopy(table), moment_reference_x_m=reference,
+                              **arrays)
     except InputError as error:
         raise error.within("aero") from None
     return _with_cmq(model, cmq)
@@ -358,16 +382,24 @@ def aero_to_table(model) -> dict:
     back, while "unstable" would flip its C_mQ a second time.
     """
     if isinstance(model, LinearAero):
+        optional = LINEAR_OPTIONAL_KEYS + (REFERENCE_KEY,)
         return {"model": "linear", **{f.name: float(getattr(model, f.name))
-                                      for f in dataclasses.fields(model)}}
+                                      for f in dataclasses.fields(model)
+                                      if f.name not in optional or getattr(model, f.name)}}
     if isinstance(model, TabulatedAero):
         if model.source is not None:
-            return copy.deepcopy(model.source)
+            table = copy.deepcopy(model.source)
+            table.pop(REFERENCE_KEY, None)
+            if model.moment_reference_x_m != 0.0:  # also a reference moved in code
+                table[REFERENCE_KEY] = float(model.moment_reference_x_m)
+            return table
         table = {"model": "table", "alpha_deg": model.alpha_deg.tolist(),
                  "mach": model.mach.tolist(), "ca": model.ca.tolist(), "cn": model.cn.tolist(),
                  "cm": model.cm.tolist()}
         if model.has_cmq:
             table["cmq"] = model.cmq.tolist()
+        if model.moment_reference_x_m != 0.0:
+            table[REFERENCE_KEY] = float(model.moment_reference_x_m)
         return table
     raise InputError("aero", "be a LinearAero or TabulatedAero to be written as TOML",
                      type(model).__name__)

@@ -11,10 +11,12 @@ perturbed vehicle (K_aero and I_eff move with p).  :func:`finite_difference` re-
 boundary at p +- dp for the check.  See docs/design.md.
 
 "Hinge location" moves the attachment point C by dx forward along the aeroshell axis with
-both bodies fixed: each body's centre of mass moves by -dx relative to C, and each moment
-slope about C changes by the transfer C_m,alpha -> C_m,alpha - C_N,alpha dx / d (the
-moment of the normal force about the new point).  C_mQ about C is held (the linear model
-has no C_N,Q whose transfer would change it).
+both bodies fixed: each body's centre of mass and its moment reference point (the point its
+coefficients are about, ``moment_reference_x_m``) move by -dx relative to C, and the
+coefficients stay as they are.  The loads at C then follow from the dynamics' transfer
+(M_C = M_P + r_CP x F, alpha at P): to first order C_m,alpha about C changes by
+-C_N,alpha dx / d, C_mQ by +2 C_m,alpha dx / d, and a C_NQ of +2 C_N,alpha dx / d appears
+(:func:`iadsim.aero.newtonian.transfer_small_alpha`).  Any aerodynamic model.
 """
 
 import math
@@ -34,7 +36,7 @@ PARAMETERS = {
     "iad.mass_kg": ("kg", False),
     "aeroshell.inertia_kg_m2": ("kg m^2", False),
     "iad.inertia_kg_m2": ("kg m^2", False),
-    "hinge.x_m": ("m", True),
+    "hinge.x_m": ("m", False),
     "aeroshell.cm_alpha_per_rad": ("1/rad", True),
     "iad.cm_alpha_per_rad": ("1/rad", True),
     "aeroshell.cmq_per_rad": ("1/rad", True),
@@ -105,8 +107,8 @@ def perturbed(vehicle, name: str, delta: float):
         bodies = {}
         for body_name in ("aeroshell", "iad"):
             body = getattr(vehicle, body_name)
-            aero = replace(body.aero, cm_alpha_per_rad=body.aero.cm_alpha_per_rad
-                           - body.aero.cn_alpha_per_rad * delta / body.reference_length_m)
+            aero = replace(body.aero, moment_reference_x_m=body.aero.moment_reference_x_m
+                           - delta)
             bodies[body_name] = replace(body, x_cm_m=body.x_cm_m - delta, aero=aero)
         return replace(vehicle, **bodies)
     body_name, field = name.split(".")
