@@ -6,10 +6,12 @@
 OpenBLAS and XLA pick their kernels by CPU, and the kernels round differently, so a test
 that passes only under one machine's kernels passes by luck.  This sets, for COMMAND:
 
-- ``--blas``: ``OPENBLAS_CORETYPE`` to a core type other than the one OpenBLAS picks here:
-  Haswell where it picks an AVX-512 core (SkylakeX, Cooperlake, SapphireRapids), SkylakeX on
-  another CPU with AVX-512, and Sandybridge (AVX without FMA) on a CPU with AVX2 but no
-  AVX-512, where the SkylakeX kernels stop the process with an illegal instruction;
+- ``--blas``: ``OPENBLAS_CORETYPE`` to a core type other than the one OpenBLAS runs here
+  now (its own pick, or the ``OPENBLAS_CORETYPE`` this environment already sets, as CI
+  machines often do): Haswell where that is an AVX-512 core (SkylakeX, Cooperlake,
+  SapphireRapids), SkylakeX where it is not and the CPU has AVX-512, and on a CPU with AVX2
+  but no AVX-512 (where the SkylakeX kernels stop the process with an illegal instruction)
+  Sandybridge (AVX without FMA), or Haswell where Sandybridge is the one running;
 - ``--xla``: ``XLA_FLAGS=--xla_cpu_max_isa=`` the instruction set one below the CPU's best
   (AVX2 on an AVX-512 CPU, AVX on an AVX2 one: code without FMA);
 - neither flag: both.
@@ -31,9 +33,8 @@ from iadsim.provenance import XLA_ISAS, cpu_flags, xla_isa  # noqa: E402
 AVX512_CORES = ("skylakex", "cooperlake", "sapphirerapids")
 
 
-def default_blas_core() -> str:
-    """The core type OpenBLAS picks on this machine (asked in a clean child process)."""
-    environment = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+def blas_core(environment: dict) -> str:
+    """The core type OpenBLAS runs under ``environment`` (asked in a child process)."""
     probe = ("import numpy.linalg\nfrom threadpoolctl import threadpool_info\n"
              "print(next((p.get('architecture') or '' for p in threadpool_info() "
              "if p.get('user_api') == 'blas'), ''))")
@@ -42,11 +43,12 @@ def default_blas_core() -> str:
     return answer.stdout.strip()
 
 
-def other_blas_core(default: str, flags: frozenset) -> str:
+def other_blas_core(current: str, flags: frozenset) -> str:
+    """A core type whose kernels differ from ``current``'s and that this CPU can run."""
     if "avx512f" in flags:
-        return "Haswell" if default.lower() in AVX512_CORES else "SkylakeX"
+        return "Haswell" if current.lower() in AVX512_CORES else "SkylakeX"
     if "avx2" in flags:
-        return "Sandybridge"
+        return "Haswell" if current.lower() == "sandybridge" else "Sandybridge"
     return "Nehalem"
 
 
@@ -69,10 +71,14 @@ def main(argv: list[str]) -> None:
     environment = dict(os.environ)
     chosen = []
     if both or "--blas" in options:
-        default = default_blas_core()
-        environment["OPENBLAS_CORETYPE"] = other_blas_core(default, flags)
-        chosen.append(f"OPENBLAS_CORETYPE={environment['OPENBLAS_CORETYPE']} "
-                      f"(default here: {default or 'unknown'})")
+        current = blas_core(environment)
+        own = blas_core({k: v for k, v in environment.items() if k != "OPENBLAS_CORETYPE"})
+        environment["OPENBLAS_CORETYPE"] = other_blas_core(current, flags)
+        set_here = os.environ.get("OPENBLAS_CORETYPE")
+        chosen.append(f"OPENBLAS_CORETYPE={environment['OPENBLAS_CORETYPE']} (running here: "
+                      f"{current or 'unknown'}"
+                      + (f", set by OPENBLAS_CORETYPE={set_here}; OpenBLAS's own pick: "
+                         f"{own or 'unknown'})" if set_here else ")"))
     if both or "--xla" in options:
         isa = other_xla_isa(flags)
         kept = environment.get("XLA_FLAGS", "")
