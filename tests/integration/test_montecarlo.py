@@ -13,6 +13,8 @@ is checked too: 1 - 0.40 would not).
 """
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +22,7 @@ import tomli_w
 
 from iadsim import config, design, presets
 from iadsim import montecarlo as mc
+from iadsim.backends import program_cache
 from iadsim.cli import main
 from iadsim.cli.montecarlo_cmd import SAMPLER_HELP
 from iadsim.montecarlo import statistics
@@ -171,12 +174,32 @@ def test_stop_rule_and_cli(tmp_path, capsys):
     assert html.count("data:image/png;base64,") >= 3
 
 
-@pytest.mark.slow
-def test_worker_processes_give_the_serial_dataset(mixed, assert_datasets_identical):
-    """Two spawned worker processes (each compiles its programs: ~1 min here, so opt-in;
-    tests/integration/test_sweep.py checks the same of the sweep machinery by default)."""
+def _assert_workers_give_the_serial_dataset(mixed, assert_datasets_identical):
+    """The 32 runs of ``mixed`` (two chunks) in two spawned worker processes: the
+    serial dataset, bit for bit (same machine, same kernels)."""
     spec, reference = mixed
     assert_datasets_identical(reference, mc.run(spec, workers=2))
+
+
+def test_worker_processes_loading_the_programs_give_the_serial_dataset(
+        mixed, assert_datasets_identical):
+    """The workers load the programs the serial run exported into the suite's cache (as a
+    sweep's workers do after its first chunk); the opt-in test below has them compile."""
+    programs = Path(os.environ[program_cache.ENVIRONMENT_VARIABLE]) / "programs"
+    assert any(programs.glob("solve-batch-*.bin"))
+    _assert_workers_give_the_serial_dataset(mixed, assert_datasets_identical)
+
+
+@pytest.mark.slow
+def test_worker_processes_give_the_serial_dataset(mixed, tmp_path, monkeypatch,
+                                                  assert_datasets_identical):
+    """The same with an empty program cache: the workers trace and compile their programs
+    (so opt-in; tests/integration/test_sweep.py checks the same of the sweep machinery by
+    default)."""
+    cache = tmp_path / "cache"
+    monkeypatch.setenv(program_cache.ENVIRONMENT_VARIABLE, str(cache))  # for the workers
+    _assert_workers_give_the_serial_dataset(mixed, assert_datasets_identical)
+    assert any((cache / "programs").glob("solve-batch-*.bin"))  # they exported their own
 
 
 def test_an_unknown_sampler_is_refused_naming_it_and_the_help_lists_every_sampler(tmp_path,

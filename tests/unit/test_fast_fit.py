@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from scipy.optimize import leastsq
 from threadpoolctl import threadpool_limits
 
-from iadsim.analysis import fit, lmder
+from iadsim.analysis import eq28_kernels, fit, lmder
 from iadsim.analysis.eq28_terms import BLOCK, Problems, blockable
 from iadsim.analysis.fast_fit import fit_many
 from iadsim.analysis.fit import fit_decay
@@ -259,31 +259,63 @@ def test_iterates_are_minpacks(name):
     np.testing.assert_allclose(problems.params(0, x[0]), want, rtol=1e-9, atol=1e-12)
 
 
-_FIT_IN_A_NEW_PROCESS = """
+def kernel_outputs(kernels):
+    """The compiled entry points that ``kernels`` runs and what they compute: "every", the
+    sweep's fit of ``RECORDS`` (every kernel, through ``lmder``), or "normal-equations",
+    the residuals and normal equations of ``_problems()`` (two kernels and their callees)."""
+    if kernels == "every":
+        fitted = fit_many(RECORDS.values())
+        return [lmder._refine_all], [np.array([[getattr(r, f) for f in FIELDS] for r in fitted],
+                                              dtype=float)]
+    problems, params = _problems()
+    index = np.arange(len(params))
+    x = np.array([problems.vector(p, v) for p, v in enumerate(params)])
+    evaluation = problems.evaluate(index, x)
+    normal, gradient = problems.normal_equations(index, x, evaluation)
+    return [eq28_kernels.residual, eq28_kernels.normal_equations], [
+        evaluation.blocks, evaluation.extra, evaluation.fnorm, normal, gradient]
+
+
+_IN_A_NEW_PROCESS = """
 import hashlib, sys
 import numpy as np
 sys.path.insert(0, sys.argv[1])
-from test_fast_fit import FIELDS, RECORDS
-from iadsim.analysis import lmder
-from iadsim.analysis.fast_fit import fit_many
-fitted = fit_many(RECORDS.values())
-values = np.array([[getattr(r, f) for f in FIELDS] for r in fitted], dtype=float)
-hits = sum(lmder._refine_all.stats.cache_hits.values())
-print(hashlib.sha256(values.tobytes()).hexdigest(), hits)
+from test_fast_fit import kernel_outputs
+entries, arrays = kernel_outputs(sys.argv[2])
+digest = hashlib.sha256(b"".join(np.ascontiguousarray(a).tobytes() for a in arrays))
+print(digest.hexdigest(), ",".join(str(sum(e.stats.cache_hits.values())) for e in entries))
 """
 
 
-@pytest.mark.slow  # two processes, one of which compiles every kernel (~45 s)
+def _assert_compiled_and_cached_kernels_agree(kernels, tmp_path):
+    """Two processes with one empty numba cache: the first compiles the kernels, the second
+    loads them from the cache; the two must compute the same bits (same machine)."""
+    environment = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    runs = [subprocess.run([sys.executable, "-c", _IN_A_NEW_PROCESS,
+                            str(Path(__file__).parent), kernels], env=environment,
+                           check=True, capture_output=True, text=True).stdout.split()
+            for _ in range(2)]
+    (compiled_digest, compiled_hits), (loaded_digest, loaded_hits) = runs
+    compiled_hits, loaded_hits = (list(map(int, h.split(","))) for h in (compiled_hits,
+                                                                          loaded_hits))
+    assert not any(compiled_hits) and all(loaded_hits)  # compiled, then loaded
+    assert loaded_digest == compiled_digest
+
+
+@pytest.mark.slow  # two processes, one of which compiles every kernel (~15 s here)
 def test_kernels_compiled_in_this_process_give_the_bits_of_the_cached_ones(tmp_path):
     """A process that compiles the kernels (an empty numba cache: a fresh install, or any
     kernel source edited) fits the bits of a later process that loads them from the cache:
     else a sweep resumed after a cold start differs from the uninterrupted one (it did, by
     up to 1e-14 in B, while the kernels contracted multiply-adds)."""
-    environment = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
-    runs = [subprocess.run([sys.executable, "-c", _FIT_IN_A_NEW_PROCESS,
-                            str(Path(__file__).parent)], env=environment, check=True,
-                           capture_output=True, text=True).stdout.split()
-            for _ in range(2)]
-    (compiled_digest, compiled_hits), (loaded_digest, loaded_hits) = runs
-    assert int(compiled_hits) == 0 and int(loaded_hits) > 0  # compiled, then loaded
-    assert loaded_digest == compiled_digest
+    _assert_compiled_and_cached_kernels_agree("every", tmp_path)
+
+
+def test_normal_equation_kernels_compiled_in_this_process_give_the_bits_of_the_cached_ones(
+        tmp_path):
+    """The CI-sized part of the test above: the residual and normal-equation kernels alone
+    (~4 s of compilation, against ~13 s for all).  The smallest set that shows the
+    regression: with multiply-adds contracted (``fastmath`` ``contract``), their normal
+    equations differed between the compiling and the loading process, as the full fit's
+    results did; the residual, ``scaled_r`` and ``symmetric_eigen`` alone did not."""
+    _assert_compiled_and_cached_kernels_agree("normal-equations", tmp_path)

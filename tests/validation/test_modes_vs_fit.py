@@ -246,18 +246,50 @@ def test_matching_mode_refuses_without_oscillation():
         matching_mode(modes, float("nan"))
 
 
+#: The Fig 6 range of the full study: 9 kappa_hat x 8 eta_hat, C_mQ neutral.
+FIG6_KAPPA_HAT = np.logspace(-3, 3, 9).tolist()
+FIG6_ETA_HAT = (0.01, 0.05, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0)
+
+#: The CI-sized subset: 12 (kappa_hat, eta_hat) indices into that grid, every kappa_hat and
+#: every eta_hat of it at least once, holding the points nearest failing in the full study
+#: (measured, as a fraction of compare_fit's allowance): (6, 7) and (2, 7), the largest
+#: |B_fit - Re lambda| / allowed (0.063, 0.062), (2, 7) also the largest omega error (0.052
+#: of its 5 %); (0, 4) and (6, 6), the next (0.048, 0.043; at (6, 6) B has changed sign,
+#: -0.011 1/s); (3, 0) and (0, 1), the largest relative differences (2.9e-2 at |B| =
+#: 1.9e-3 1/s, 1.6e-2 at 2.2e-3 1/s); (5, 2), B = +6e-3 1/s next to the B = 0 boundary;
+#: (1, 7), B = -14 1/s, a heavily damped pitch mode (an e-fold in 0.07 s); (8, 0), the
+#: stiffest and least damped (the slowest run); (3, 6), (4, 5), (7, 3) for the rest.
+FIG6_CI_POINTS = [(0, 1), (0, 4), (1, 7), (2, 7), (3, 0), (3, 6), (4, 5), (5, 2), (6, 6),
+                  (6, 7), (7, 3), (8, 0)]
+
+
+def _assert_fit_agrees_with_eigenvalues(kappa_hat, eta_hat):
+    # compare_fit's own tolerances (B within max(2 % |Re lambda|, 2e-3 1/s), omega within
+    # 5 %), as iadsim's reports apply them: the claim is that the eq-28 fit agrees with the
+    # linearised modes by that rule at every point.
+    scenario = presets.paper_scenario("constant-velocity", kappa_hat, eta_hat)
+    trajectory = simulate(scenario.vehicle, scenario.environment, scenario.case)
+    fit = fit_decay(trajectory.time_s, trajectory["alpha_deg"])
+    modes = linear_modes(scenario.vehicle, scenario.environment, scenario.case)
+    comparison = compare_fit(fit, modes)
+    assert comparison.agree, (kappa_hat, eta_hat, comparison.reason)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("kappa_hat", np.logspace(-3, 3, 9).tolist())
+@pytest.mark.parametrize("kappa_hat", FIG6_KAPPA_HAT)
 def test_fig6_grid_fit_agrees_with_eigenvalues(kappa_hat):
     # The Fig 6 range, 9 x 8 points: measured, every point agrees (largest 2.9e-2 relative
     # at |B| = 1.9e-3 1/s, i.e. 5e-5 1/s absolute; elsewhere <= 1.6e-2).
-    for eta_hat in (0.01, 0.05, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0):
-        scenario = presets.paper_scenario("constant-velocity", kappa_hat, eta_hat)
-        trajectory = simulate(scenario.vehicle, scenario.environment, scenario.case)
-        fit = fit_decay(trajectory.time_s, trajectory["alpha_deg"])
-        modes = linear_modes(scenario.vehicle, scenario.environment, scenario.case)
-        comparison = compare_fit(fit, modes)
-        assert comparison.agree, (kappa_hat, eta_hat, comparison.reason)
+    for eta_hat in FIG6_ETA_HAT:
+        _assert_fit_agrees_with_eigenvalues(kappa_hat, eta_hat)
+
+
+@pytest.mark.parametrize("kappa_hat, eta_hat",
+                         [(FIG6_KAPPA_HAT[i], FIG6_ETA_HAT[j]) for i, j in FIG6_CI_POINTS],
+                         ids=lambda v: f"{v:.3g}")
+def test_fig6_subset_fit_agrees_with_eigenvalues(kappa_hat, eta_hat):
+    """The CI-sized part of the study above: 12 of its 72 points (``FIG6_CI_POINTS``)."""
+    _assert_fit_agrees_with_eigenvalues(kappa_hat, eta_hat)
 
 
 def _example_run(name):
