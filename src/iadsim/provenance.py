@@ -104,21 +104,41 @@ def xla_isa(flags: frozenset | None = None) -> str:
     return names[best]
 
 
+def _blas_owner(filepath: str) -> str:
+    """The package that ships a BLAS library ("numpy", "scipy", else the file's name)."""
+    parts = Path(filepath).parts
+    for package in ("numpy", "scipy"):
+        if any(part in (package, f"{package}.libs", f".{package}.libs") for part in parts):
+            return package
+    return Path(filepath).name
+
+
 def blas_kernels() -> str:
-    """BLAS library, version and the core type whose kernels it runs ("OpenBLAS 0.3.31,
-    Haswell kernels"), from threadpoolctl (numpy's BLAS, loaded if it was not)."""
-    import numpy.linalg  # noqa: F401 -- loads the BLAS that threadpoolctl reports
+    """Each BLAS library numpy and scipy run, its version and core type ("OpenBLAS 0.3.31
+    (numpy), Haswell kernels; OpenBLAS 0.3.30 (scipy), Haswell kernels"), from
+    threadpoolctl.
+
+    Both are loaded first and listed in a fixed order, so the answer does not depend on
+    what the process happened to import before (numpy's and scipy's wheels each ship their
+    own OpenBLAS).
+    """
+    import numpy.linalg  # noqa: F401 -- loads the BLAS libraries threadpoolctl reports
+    import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_info
 
     blas = [pool for pool in threadpool_info() if pool.get("user_api") == "blas"]
     if not blas:
         return "unknown"
-    pool = blas[0]
-    name = {"openblas": "OpenBLAS", "mkl": "MKL", "blis": "BLIS"}.get(
-        pool.get("internal_api", ""), pool.get("internal_api", "BLAS"))
-    core = pool.get("architecture")
     forced = " (forced by OPENBLAS_CORETYPE)" if os.environ.get("OPENBLAS_CORETYPE") else ""
-    return f"{name} {pool.get('version', '')}" + (f", {core} kernels{forced}" if core else "")
+    described = []
+    for pool in blas:
+        name = {"openblas": "OpenBLAS", "mkl": "MKL", "blis": "BLIS"}.get(
+            pool.get("internal_api", ""), pool.get("internal_api", "BLAS"))
+        core = pool.get("architecture")
+        described.append(f"{name} {pool.get('version', '')} "
+                         f"({_blas_owner(pool.get('filepath', ''))})"
+                         + (f", {core} kernels{forced}" if core else ""))
+    return "; ".join(sorted(set(described)))
 
 
 def numeric_kernels() -> dict:
