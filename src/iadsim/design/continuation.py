@@ -352,6 +352,9 @@ def _refine_on_edge(function, a: np.ndarray, b: np.ndarray, fa: float, fb: float
         f_s = function(a + s * (b - a))
         if not math.isfinite(f_s):
             return a + s * (b - a)
+        # lo, hi lie in [0, 1], where adjacent floats are <= 1.1e-16 apart: a bracket of
+        # 1e-14 (~90 ulp at 1) is one rounding can reach, and the loop ends after
+        # ``iterations`` steps in any case, with the best point (never a failure).
         if f_s == 0.0 or hi - lo < 1e-14:
             break
         if (f_s > 0.0) == (f_hi > 0.0):

@@ -204,7 +204,13 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
          f"(R^2 > {PAPER_R2_THRESHOLD:g}); the rest are masked (x). Largest "
          f"|B_fit - Re(lambda)| over accepted cells: {gap:.2g} 1/s. Sweep wall time "
          f"{cv_summary.wall_time_s:.1f} s, "
-         f"{cv_summary.failures} solver failures."],
+         f"{cv_summary.failures} solver failures.",
+         "A fitted B carries the last bits of the BLAS and XLA kernels that computed it "
+         "(named in 'About this run'). On the 32 x 32 map a perturbation of alpha(t) at "
+         "rounding level moved no cell's B by more than 1e-4 1/s and flipped no cell's "
+         "acceptance (benchmarks/bench_fit_sensitivity.py, docs/analysis.md), and "
+         "benchmarks/compare_kernels.py finds the same regime in every cell under other "
+         "kernels: the digits shown hold to that level, not to the last bit."],
         [], [("fig06.png", "Left: fitted B of the lower-frequency mode (eq 28) with the "
               "B = 0 line. Right: real part of the matching linearised eigenvalue.")],
         [explorer("explore-fig06", "fig06_constant_velocity", "b_fit")])
@@ -220,7 +226,11 @@ def sections(root: Path, results: dict, maps: Maps) -> list[Section]:
     fig7 = Section(
         "Fig 7a-c: free-flight stability regimes",
         ["Regimes from the amplitude measure of docs/analysis.md; 'failed' cells (solver "
-         "failure) are shown grey and listed."], [(["map", "cells per regime"], rows)],
+         "failure) are shown grey and listed.  No eq-28 fit is shown here: a free flight "
+         "decelerates, so its frequency and damping drift, and one constant-coefficient fit "
+         "of the whole record was accepted at only 22-52 % of these cells, with rounding "
+         "alone deciding B or acceptance at 2.7-5.7 % of them (docs/analysis.md); "
+         "'iadsim reproduce --fit' runs it anyway."], [(["map", "cells per regime"], rows)],
         [("fig07.png", "Free-flight regimes over kappa_hat x eta_hat for neutral, stable and "
           "unstable pitch damping.")],
         [explorer(f"explore-fig07{letter}", name, "regime") for letter, name in (
