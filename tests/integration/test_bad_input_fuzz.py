@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 
 from iadsim import config, paths
 from iadsim.cli import main
+from iadsim.config.aero import LINEAR_OPTIONAL_KEYS, REFERENCE_KEY
 from iadsim.errors import InputError
 
 VALID = paths.preset_tables("free-flight", 3.0, 2.0, "neutral")
@@ -78,7 +79,7 @@ def broken_configs(draw):
     if kind == "missing":
         path, _ = draw(st.sampled_from([leaf for leaf in LEAVES if leaf[0][-1] not in
                                         ("rigid", "cmq", "name", "q_deg_s", "q_iad_deg_s",
-                                         "moment_reference_x_m", "cnq_per_rad")
+                                         REFERENCE_KEY, *LINEAR_OPTIONAL_KEYS)
                                         and leaf[0][0] != "solver"]))
         return set_path(VALID, path, DELETE), path
     path, _ = draw(st.sampled_from(LEAVES))

@@ -198,3 +198,50 @@ def test_sensitivities_json_text_and_csv(capsys):
     code, csv_text, _ = run(capsys, *query, "--format", "csv")
     header, *lines = csv_text.strip().splitlines()
     assert code == 0 and "finite_difference_note" in header and len(lines) == len(rows)
+
+
+LIMIT_CYCLE_TOML = """
+[vehicle]
+preset = "paper"
+rigid = true
+cmq = "stable"
+[vehicle.aeroshell.aero]
+model = "linear"
+ca_max = 1.5498
+cn_alpha_per_rad = 0.2761
+cm_alpha_per_rad = -0.2007
+cmq_per_rad = 1.2
+cmq_alpha2_per_rad3 = -444.0
+[vehicle.iad.aero]
+model = "linear"
+ca_max = 0.7675
+cn_alpha_per_rad = 0.7786
+cm_alpha_per_rad = -0.3881
+cmq_per_rad = 0.0
+[case]
+preset = "constant-velocity"
+[interface]
+kappa_hat = 1.0
+eta_hat = 1.0
+"""
+
+
+def test_limit_cycle_json_contract(capsys, tmp_path):
+    path = tmp_path / "lc.toml"
+    path.write_text(LIMIT_CYCLE_TOML)
+    code, out, _ = run(capsys, "design", "limit-cycle", str(path), "--format", "json")
+    assert code == 0
+    document = json.loads(out)
+    (cycle,) = document["limit_cycles"]
+    assert set(cycle) >= {"amplitude_deg", "stable", "frequency_rad_s"}
+    assert cycle["stable"] is True and abs(cycle["amplitude_deg"] - 8.0) < 0.08
+    assert document["linear_decay_per_s"] > 0.0  # the trim itself is unstable
+    code, out, _ = run(capsys, "design", "limit-cycle", str(path), "--format", "csv")
+    assert code == 0 and out.splitlines()[0].startswith("amplitude_deg")
+
+
+def test_limit_cycle_rejects_a_bad_scan(capsys, tmp_path):
+    path = tmp_path / "lc.toml"
+    path.write_text(LIMIT_CYCLE_TOML)
+    assert main(["design", "limit-cycle", str(path), "--max-amplitude-deg", "120"]) == 2
+    assert "--max-amplitude-deg" in capsys.readouterr().err

@@ -22,7 +22,12 @@ class LinearAero:
     cn_alpha_per_rad, cm_alpha_per_rad
         Normal-force and pitching-moment slopes about P [1/rad].
     cmq_per_rad
-        Pitch-damping coefficient about P (rotation about P), dC_m / d(Q d / 2V) [1/rad].
+        Pitch-damping coefficient about P (rotation about P), dC_m / d(Q d / 2V) [1/rad], at
+        alpha = 0.
+    cmq_alpha2_per_rad3, cmq_alpha4_per_rad5
+        Optional even-polynomial terms of the pitch damping (default 0):
+        C_mQ(alpha) = c0 + c2 alpha^2 + c4 alpha^4, alpha in rad.  Real blunt bodies have a
+        C_mQ that changes sign with alpha; the motion then settles on a limit cycle.
     cnq_per_rad
         Normal force due to pitch rate about P, dC_N / d(Q d / 2V) [1/rad] (default 0, the
         paper's model).  Moving the reference point by l d creates one of -2 l C_N,alpha
@@ -42,6 +47,8 @@ class LinearAero:
     cn_alpha_per_rad: float
     cm_alpha_per_rad: float
     cmq_per_rad: float
+    cmq_alpha2_per_rad3: float = 0.0
+    cmq_alpha4_per_rad5: float = 0.0
     cnq_per_rad: float = 0.0
     moment_reference_x_m: float = 0.0
 
@@ -50,6 +57,8 @@ class LinearAero:
         checks.finite("cn_alpha_per_rad", self.cn_alpha_per_rad)
         checks.finite("cm_alpha_per_rad", self.cm_alpha_per_rad)
         checks.finite("cmq_per_rad", self.cmq_per_rad)
+        checks.finite("cmq_alpha2_per_rad3", self.cmq_alpha2_per_rad3)
+        checks.finite("cmq_alpha4_per_rad5", self.cmq_alpha4_per_rad5)
         checks.finite("cnq_per_rad", self.cnq_per_rad)
         checks.finite("moment_reference_x_m", self.moment_reference_x_m)
 
@@ -60,14 +69,23 @@ class LinearAero:
         return c_a, c_n, c_m
 
     def pitch_damping(self, alpha_rad, mach, xp=np):
-        return self.cmq_per_rad + 0.0 * alpha_rad
+        """C_mQ(alpha) = c0 + alpha^2 (c2 + alpha^2 c4) (exactly c0 when c2 = c4 = 0)."""
+        alpha_sq = alpha_rad * alpha_rad
+        return self.cmq_per_rad + alpha_sq * (self.cmq_alpha2_per_rad3
+                                              + alpha_sq * self.cmq_alpha4_per_rad5)
 
     def normal_force_damping(self, alpha_rad, mach, xp=np):
         """C_NQ about P [per rad of Q d / (2 V)]."""
         return self.cnq_per_rad + 0.0 * alpha_rad
 
-    def with_cmq_setting(self, setting: str, stable_cmq_per_rad: float) -> "LinearAero":
-        """Copy with C_mQ set to the paper's stable / neutral / unstable choice."""
+    def with_cmq_setting(self, setting: str, stable_cmq_per_rad: float | None = None
+                         ) -> "LinearAero":
+        """Copy with the whole C_mQ(alpha) kept ("stable"), zeroed ("neutral") or
+        sign-flipped ("unstable"); ``stable_cmq_per_rad`` replaces c0 first (the paper
+        preset's Table 2 value)."""
         checks.one_of("cmq", setting, CMQ_SETTINGS)
         sign = {"stable": 1.0, "neutral": 0.0, "unstable": -1.0}[setting]
-        return replace(self, cmq_per_rad=sign * stable_cmq_per_rad)
+        c0 = self.cmq_per_rad if stable_cmq_per_rad is None else stable_cmq_per_rad
+        return replace(self, cmq_per_rad=sign * c0,
+                       cmq_alpha2_per_rad3=sign * self.cmq_alpha2_per_rad3,
+                       cmq_alpha4_per_rad5=sign * self.cmq_alpha4_per_rad5)

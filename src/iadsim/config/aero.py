@@ -28,7 +28,10 @@ Every model but "paper" also takes ``moment_reference_x_m`` (default 0): the poi
 body's axis that its coefficients are about, as x relative to C in the body's frame (x
 forward, like ``x_cm_m``).  alpha is P's, and the moment is moved from P to C in flight
 (docs/theory.md, "Loads").  A Newtonian model computes its coefficients about P.  The
-linear model also takes ``cnq_per_rad`` (default 0), the normal force due to pitch rate.
+linear model also takes ``cnq_per_rad`` (default 0), the normal force due to pitch rate,
+and ``cmq_alpha2_per_rad3``, ``cmq_alpha4_per_rad5`` (default 0): C_mQ(alpha) =
+``cmq_per_rad`` + c2 alpha^2 + c4 alpha^4 (alpha in rad), on which the cmq setting acts as
+a whole.
 
 Unknown keys raise :class:`InputError` naming ``aero.<key>``.  Nothing is evaluated: TOML
 values are checked as numbers, strings and arrays only.
@@ -53,7 +56,7 @@ from iadsim.presets.paper_geometry import BODIES, GEOMETRY_PRESETS, paper_geomet
 
 MODELS = ("paper", "linear", "newtonian", "table")
 LINEAR_KEYS = ("ca_max", "cn_alpha_per_rad", "cm_alpha_per_rad", "cmq_per_rad")
-LINEAR_OPTIONAL_KEYS = ("cnq_per_rad",)
+LINEAR_OPTIONAL_KEYS = ("cmq_alpha2_per_rad3", "cmq_alpha4_per_rad5", "cnq_per_rad")
 #: The moment reference point P, accepted by every model but "paper".
 REFERENCE_KEY = "moment_reference_x_m"
 NEWTONIAN_KEYS = ("geometry", "mach", "gamma", "cp_max", "alpha_max_deg", "alpha_step_deg",
@@ -286,7 +289,7 @@ def _linear(table: dict, cmq: str) -> LinearAero:
         model = LinearAero(**values)
     except InputError as error:
         raise error.within("aero") from None
-    return model.with_cmq_setting(cmq, values["cmq_per_rad"])
+    return model.with_cmq_setting(cmq)
 
 
 def _newtonian(table: dict, body: str, base_dir: Path, cmq: str) -> TabulatedAero:
