@@ -245,3 +245,31 @@ def test_limit_cycle_rejects_a_bad_scan(capsys, tmp_path):
     path.write_text(LIMIT_CYCLE_TOML)
     assert main(["design", "limit-cycle", str(path), "--max-amplitude-deg", "120"]) == 2
     assert "--max-amplitude-deg" in capsys.readouterr().err
+
+
+def test_limit_cycle_map_and_amplitude_requirement(capsys, tmp_path):
+    import xarray as xr
+
+    path = tmp_path / "lc.toml"
+    path.write_text(LIMIT_CYCLE_TOML.replace("rigid = true\n", "").replace(
+        "cmq_per_rad = 1.2", "cmq_per_rad = 15.0").replace("-444.0", "-700.0"))
+    code, _, _ = run(capsys, "design", "limit-cycle", str(path), "--map",
+                     str(tmp_path / "map.nc"), "--grid", "6")
+    assert code == 0
+    data = xr.open_dataset(tmp_path / "map.nc")
+    assert data["settled_amplitude_deg"].shape == (6, 6)
+    assert data["settled_amplitude_deg"].attrs["units"] == "deg"
+    assert (data["settled_amplitude_deg"] == 0.0).any()  # the damped hinges
+    assert (data["settled_amplitude_deg"] > 5.0).any()  # the limit cycles
+    code, _, _ = run(capsys, "design", "limit-cycle", str(path), "--map",
+                     str(tmp_path / "map.png"), "--grid", "4")
+    assert code == 0 and (tmp_path / "map.png").stat().st_size > 10_000
+    assert main(["design", "limit-cycle", str(path), "--map", str(tmp_path / "map.txt")]) == 2
+    assert "--map" in capsys.readouterr().err
+    code, out, _ = run(capsys, "design", "min-stiffness", str(path), "--eta-hat", "1",
+                       "--max-amplitude-deg", "10", "--format", "json")
+    assert code == 0
+    document = json.loads(out)
+    assert document["requirement"] == "max-amplitude"
+    assert abs(document["settled_amplitude_deg"] - 10.0) < 1e-6
+    assert document["kappa_nm_per_rad"] > 0.0

@@ -181,3 +181,47 @@ def test_free_flight_energy_method_follows_the_simulated_envelope():
     late = compared[-1]
     (cycle,) = late.answer.cycles
     assert cycle.stable and cycle.amplitude_rad < late.simulated_envelope_rad
+
+
+# ----------------------------------------------------------------------------- maps
+
+def test_predicted_map_is_the_single_queries_cell_by_cell():
+    """The map's stacked eigenproblems (interface-affine + damping-affine Jacobians) against
+    a separate linearisation and query per cell (measured: within 5e-11 deg)."""
+    from iadsim.design.limit_cycle_map import predicted_map
+
+    kappa, eta = np.logspace(-3, 3, 5), np.logspace(np.log10(0.05), np.log10(5.0), 4)
+    vehicle, environment, case = scenario(15.0, -700.0, locked=False)
+    amplitudes = predicted_map(vehicle, environment, case, trim_state(environment, case),
+                               kappa, eta)
+    kinds = set()
+    for i, e in enumerate(eta):
+        for j, k in enumerate(kappa):
+            _, answer = predicted(*scenario(15.0, -700.0, k, e, locked=False))
+            stable = [math.degrees(c.amplitude_rad) for c in answer.cycles if c.stable]
+            expected = 0.0 if answer.linear_decay_per_s < 0.0 else (
+                stable[0] if stable else math.inf)
+            kinds.add("decays" if expected == 0.0 else "cycle")
+            assert amplitudes.settled_amplitude_deg[i, j] == pytest.approx(expected,
+                                                                           abs=1e-8)
+    assert kinds == {"decays", "cycle"}
+
+
+def test_min_stiffness_for_amplitude_settles_at_the_limit():
+    """At eta_hat 1 the least kappa_hat keeping the settled amplitude <= 10 deg: there the
+    prediction is 10 deg, a little softer it is more; a simulation there settles at 10 deg
+    within 1 %."""
+    from iadsim.design.limit_cycle_map import (
+        interface_damping_affine,
+        min_stiffness_for_amplitude,
+    )
+
+    vehicle, environment, case = scenario(15.0, -700.0, locked=False)
+    model = interface_damping_affine(vehicle, environment, case, trim_state(environment, case))
+    answer = min_stiffness_for_amplitude([model], aero_of(vehicle), 1.0, 10.0)
+    assert answer.settled_amplitude_deg == pytest.approx(10.0, abs=1e-6)
+    assert answer.lost_again_at_kappa_hat > answer.kappa_hat
+    softer = predicted(*scenario(15.0, -700.0, 0.9 * answer.kappa_hat, 1.0, locked=False))[1]
+    assert math.degrees(softer.cycles[0].amplitude_rad) > 10.0
+    flown = scenario(15.0, -700.0, answer.kappa_hat, 1.0, locked=False)
+    assert settled_amplitude(*flown, 1.0) == pytest.approx(10.0, rel=RELATIVE)

@@ -86,6 +86,10 @@ def register(commands) -> None:
                     "--eta-hat, where it is lost again above, and for a free flight the "
                     "value that keeps every frozen point stable (worst point named).")
     _common(stiffness)
+    stiffness.add_argument("--max-amplitude-deg", type=float, metavar="A",
+                           help="instead of a decay margin: keep the predicted limit-cycle "
+                                "amplitude of a C_mQ(alpha) <= A deg (docs/design.md, "
+                                "'Limit cycles')")
     stiffness.set_defaults(handler=run_min_stiffness)
 
     damping = queries.add_parser(
@@ -213,12 +217,32 @@ def run_min_stiffness(args) -> int:
     margin, box = _margin(args), _box(args)
     run, placeholder = design_config(args)
     references = _references(run, args, margin, at_worst=False)
-    answer = min_stiffness(references, eta_hat, margin, box)
+    if args.max_amplitude_deg is not None:
+        if args.margin_b is not None or args.margin_zeta is not None:
+            raise InputError("--max-amplitude-deg", "not be combined with --margin-b or "
+                             "--margin-zeta (one requirement at a time)", args.max_amplitude_deg)
+        answer = _amplitude_requirement(run, references, eta_hat, args.max_amplitude_deg, box)
+    else:
+        answer = min_stiffness(references, eta_hat, margin, box)
     document = answer.as_dict()
     document["message"] += _note(placeholder, run)
     document["references"] = [r.label for r in references]
     _emit_answer(args, document)
     return 0
+
+
+def _amplitude_requirement(run, references, eta_hat, max_amplitude_deg, box):
+    from iadsim.design.limit_cycle import aero_of
+    from iadsim.design.limit_cycle_map import (
+        interface_damping_affine,
+        min_stiffness_for_amplitude,
+    )
+
+    models = [interface_damping_affine(run.vehicle, run.environment, run.case,
+                                       np.asarray(r.reference_state), r.label)
+              for r in references]
+    return min_stiffness_for_amplitude(models, aero_of(run.vehicle), eta_hat,
+                                       max_amplitude_deg, box.kappa_hat)
 
 
 def run_best_damping(args) -> int:

@@ -11,6 +11,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from iadsim.analysis.modes import trim_state
 from iadsim.cli.common import add_run_arguments, run_config_from_args
 from iadsim.design import output
@@ -45,6 +47,15 @@ def register(queries) -> None:
                         help=f"amplitudes in the scan (default {DEFAULT_SCAN_POINTS})")
     parser.add_argument("--every", type=float, default=DEFAULT_EVERY_S, metavar="S",
                         help=f"free flight: freeze every S seconds (default {DEFAULT_EVERY_S:g})")
+    parser.add_argument("--map", type=Path, metavar="OUT",
+                        help="constant velocity: also the predicted amplitude over kappa_hat "
+                             "x eta_hat, no integration (.png figure, .nc or .csv data)")
+    parser.add_argument("--grid", type=int, default=32, metavar="N",
+                        help="--map: N x N cells (default 32)")
+    parser.add_argument("--kappa-hat-range", type=float, nargs=2, metavar=("LO", "HI"),
+                        default=(1e-3, 1e3), help="--map: kappa_hat range (default 1e-3 1e3)")
+    parser.add_argument("--eta-hat-range", type=float, nargs=2, metavar=("LO", "HI"),
+                        default=(0.05, 5.0), help="--map: eta_hat range (default 0.05 5)")
     parser.add_argument("--format", choices=FORMATS, default="text", help="output format")
     parser.add_argument("-o", "--output", type=Path, help="write here instead of stdout")
     parser.set_defaults(handler=run)
@@ -96,6 +107,44 @@ def _write(args, text: str) -> None:
         print(text)
 
 
+MAP_SUFFIXES = (".png", ".nc", ".csv")
+
+
+def _write_map(args, vehicle, environment, case) -> None:
+    if args.map.suffix not in MAP_SUFFIXES:
+        raise InputError("--map", f"end in one of {', '.join(MAP_SUFFIXES)}", str(args.map))
+    if not is_trimmed(case):
+        raise InputError("--map", "apply to the constant-velocity case (the map is of its "
+                         "trim)", case.name)
+    if vehicle.rigid:
+        raise InputError("--map", "apply to a free hinge (a locked one has no kappa_hat, "
+                         "eta_hat)", "rigid")
+    if args.grid < 2:
+        raise InputError("--grid", "be >= 2", args.grid)
+    for name in ("kappa_hat_range", "eta_hat_range"):
+        low, high = getattr(args, name)
+        if not 0.0 < low < high:
+            raise InputError(f"--{name.replace('_', '-')}", "be 0 < LO < HI", [low, high])
+    from iadsim.design.limit_cycle_map import map_dataset, predicted_map
+
+    kappa = np.logspace(*np.log10(args.kappa_hat_range), args.grid)
+    eta = np.logspace(*np.log10(args.eta_hat_range), args.grid)
+    amplitudes = predicted_map(vehicle, environment, case, trim_state(environment, case),
+                               kappa, eta, args.max_amplitude_deg)
+    if args.map.suffix == ".png":
+        from iadsim.design import figures  # matplotlib: see iadsim.cli
+
+        figures.save_amplitude_maps(args.map, {"predicted settled amplitude (describing "
+                                               "function)": (kappa, eta,
+                                                             amplitudes.settled_amplitude_deg)})
+    else:
+        data = map_dataset(amplitudes)
+        if args.map.suffix == ".nc":
+            data.to_netcdf(args.map)
+        else:
+            data.to_dataframe().to_csv(args.map)
+
+
 def run(args) -> int:
     if args.points < 2:
         raise InputError("--points", "be >= 2", args.points)
@@ -103,6 +152,8 @@ def run(args) -> int:
         raise InputError("--max-amplitude-deg", "be in (0, 90]", args.max_amplitude_deg)
     run_config = run_config_from_args(args)
     vehicle, environment, case = run_config.vehicle, run_config.environment, run_config.case
+    if args.map is not None:
+        _write_map(args, vehicle, environment, case)
     if is_trimmed(case):
         affine = damping_affine(vehicle, environment, case, trim_state(environment, case))
         document = limit_cycles(affine, aero_of(vehicle), args.max_amplitude_deg,

@@ -8,6 +8,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import SymLogNorm
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch
 
 from iadsim.design.output import map_values
 
@@ -78,6 +79,47 @@ def save_figure(path, boundaries, dataset=None, title: str = ""):
     plot_boundaries(ax, boundaries)
     if title:
         ax.set_title(title, fontsize=9)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    return path
+
+
+def plot_amplitude(ax, kappa_hat, eta_hat, amplitude_deg, title: str = ""):
+    """A map of settled limit-cycle amplitudes [deg] (eta_hat rows x kappa_hat columns):
+    0 (the trim is stable: the motion decays) in white, +inf (grows beyond the scan) in
+    black, NaN (no oscillation, or no data) in grey."""
+    values = np.asarray(amplitude_deg, dtype=float)
+    shown = np.where(np.isfinite(values) & (values > 0.0), values, np.nan)
+    ax.set_facecolor("0.8")
+    ax.pcolormesh(kappa_hat, eta_hat, np.where(values == 0.0, 1.0, np.nan), cmap="Greys",
+                  vmin=0.0, vmax=10.0, shading="nearest")
+    ax.pcolormesh(kappa_hat, eta_hat, np.where(np.isposinf(values), 1.0, np.nan),
+                  cmap="Greys", vmin=0.0, vmax=1.0, shading="nearest")
+    mesh = ax.pcolormesh(kappa_hat, eta_hat, shown, cmap="viridis", shading="nearest")
+    ax.figure.colorbar(mesh, ax=ax, label="limit-cycle amplitude [deg]")
+    handles = [Patch(facecolor=colour, edgecolor="0.5", label=label) for colour, label, shown
+               in (("0.97", "decays (stable trim)", (values == 0.0).any()),
+                   ("black", "grows beyond the scan", np.isposinf(values).any()),
+                   ("0.8", "no oscillation / no data", np.isnan(values).any())) if shown]
+    if handles:
+        ax.legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.9)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$\hat\kappa$")
+    ax.set_ylabel(r"$\hat\eta$")
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def save_amplitude_maps(path, panels: dict, suptitle: str = ""):
+    """Write one amplitude map per entry {title: (kappa_hat, eta_hat, amplitude_deg)}."""
+    figure = Figure(figsize=(6.0 * len(panels), 4.8))
+    FigureCanvasAgg(figure)
+    for i, (title, (k, e, values)) in enumerate(panels.items()):
+        plot_amplitude(figure.add_subplot(1, len(panels), i + 1), k, e, values, title)
+    if suptitle:
+        figure.suptitle(suptitle, fontsize=9)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     return path

@@ -71,22 +71,25 @@ class DampingAffine:
     def jacobian(self, cmq_shell: float, cmq_iad: float) -> np.ndarray:
         return self.j_zero + cmq_shell * self.d_shell + cmq_iad * self.d_iad
 
-    def body_ratios(self, vector: np.ndarray) -> tuple[float, float]:
-        """|alpha_P| of each body over |alpha| of the aeroshell (at C) in mode ``vector``:
-        alpha_P = alpha - Q x_P / V, alpha' = alpha - Delta theta."""
+    def body_ratios(self, vectors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """|alpha_P| of each body over |alpha| of the aeroshell (at C) in the mode(s)
+        ``vectors`` (..., k): alpha_P = alpha - Q x_P / V, alpha' = alpha - Delta theta."""
         index = {name: i for i, name in enumerate(self.coordinates)}
 
-        def part(name, default=0.0):
-            return vector[index[name]] if name in index else default
+        def part(name, default=None):
+            if name in index:
+                return vectors[..., index[name]]
+            return np.zeros(vectors.shape[:-1]) if default is None else default
 
         alpha, q_rate = part("alpha_rad"), part("q_rad_s")
         q_iad = part("q_iad_rad_s", q_rate)
-        if abs(alpha) == 0.0:
+        size = np.abs(alpha)
+        if np.any(size == 0.0):
             raise InputError("mode", "move the aeroshell's angle of attack (the amplitude "
                              "is the aeroshell's alpha)", "alpha component 0")
         shell = alpha - q_rate * self.reference_x_m[0] / self.speed_m_s
         iad = alpha - part("delta_theta_rad") - q_iad * self.reference_x_m[1] / self.speed_m_s
-        return float(abs(shell) / abs(alpha)), float(abs(iad) / abs(alpha))
+        return np.abs(shell) / size, np.abs(iad) / size
 
 
 def _with_constant_damping(vehicle, values):
@@ -130,33 +133,69 @@ class AmplitudePoint:
     effective_cmq: tuple  # (aeroshell, iad) C_mQ,eff
 
 
-def _least_damped_oscillatory(matrix):
-    values, vectors = np.linalg.eig(matrix)
-    oscillatory = np.flatnonzero(values.imag > OSCILLATORY_FRACTION * np.abs(values))
-    if oscillatory.size == 0:
-        return None, None
-    best = oscillatory[np.argmax(values.real[oscillatory])]
-    return values[best], vectors[:, best]
+def _least_damped_oscillatory(matrices):
+    """(eigenvalue, eigenvector, found) of the least-damped oscillatory mode of each matrix
+    of a stack (..., k, k)."""
+    values, vectors = np.linalg.eig(matrices)
+    oscillatory = values.imag > OSCILLATORY_FRACTION * np.abs(values)
+    best = np.argmax(np.where(oscillatory, values.real, -np.inf), axis=-1)
+    value = np.take_along_axis(values, best[..., None], axis=-1)[..., 0]
+    vector = np.take_along_axis(vectors, best[..., None, None], axis=-1)[..., 0]
+    return value, vector, oscillatory.any(axis=-1)
 
 
-def decay_at(affine: DampingAffine, aero: tuple, amplitude_rad: float) -> AmplitudePoint:
+@dataclass(frozen=True)
+class DecayCurve:
+    """B(A) and what goes with it, at every amplitude of an array (and every Jacobian of a
+    stack): arrays of one shape."""
+
+    amplitude_rad: np.ndarray
+    decay_per_s: np.ndarray  # NaN where no mode oscillates
+    omega_rad_s: np.ndarray
+    iad_amplitude_rad: np.ndarray
+    cmq_shell: np.ndarray
+    cmq_iad: np.ndarray
+
+
+def decay_curve(affine: DampingAffine, aero: tuple, amplitudes_rad, j_zero=None,
+                paired: bool = False) -> DecayCurve:
     """B(A): the least-damped oscillatory mode with each body's C_mQ,eff at its amplitude.
 
     ``aero``: the two bodies' models (their C_mQ(alpha) at the reference Mach).
-    Returns NaN decay and frequency where no mode oscillates.
+    ``j_zero``: a stack (..., k, k) of Jacobians to use instead of ``affine.j_zero`` (the
+    interfaces of a map); the result then has shape j_zero.shape[:-2] + amplitudes' shape,
+    or, ``paired``, the stack's shape with one amplitude per Jacobian.
+    Each body's amplitude follows the mode shape by :data:`SHAPE_PASSES` fixed-point passes.
     """
-    ratios = (1.0, 1.0)
-    value = None
-    cmq = (math.nan, math.nan)
+    j0 = affine.j_zero if j_zero is None else np.asarray(j_zero, dtype=float)
+    amplitude = np.asarray(amplitudes_rad, dtype=float)
+    batch = j0.shape[:-2]
+    if paired:
+        if amplitude.shape != batch:
+            raise InputError("amplitudes_rad", f"have the stack's shape {batch} (paired)",
+                             amplitude.shape)
+    else:
+        j0 = j0.reshape(batch + (1,) * amplitude.ndim + j0.shape[-2:])
+        amplitude = np.broadcast_to(amplitude, batch + amplitude.shape)
+    ratios = (np.ones(amplitude.shape), np.ones(amplitude.shape))
     for _ in range(SHAPE_PASSES):
-        cmq = tuple(float(effective_damping(model, ratio * amplitude_rad, affine.mach))
-                    for model, ratio in zip(aero, ratios, strict=True))
-        value, vector = _least_damped_oscillatory(affine.jacobian(*cmq))
-        if value is None:
-            return AmplitudePoint(amplitude_rad, math.nan, math.nan, math.nan, cmq)
-        ratios = affine.body_ratios(vector)
-    return AmplitudePoint(amplitude_rad, float(value.real), float(value.imag),
-                          ratios[1] * amplitude_rad, cmq)
+        cmq = [effective_damping(model, ratio * amplitude, affine.mach)
+               for model, ratio in zip(aero, ratios, strict=True)]
+        value, vector, found = _least_damped_oscillatory(
+            j0 + cmq[0][..., None, None] * affine.d_shell
+            + cmq[1][..., None, None] * affine.d_iad)
+        ratios = affine.body_ratios(np.where(found[..., None], vector, 1.0))
+    return DecayCurve(amplitude, np.where(found, value.real, math.nan),
+                      np.where(found, value.imag, math.nan),
+                      np.where(found, ratios[1] * amplitude, math.nan), cmq[0], cmq[1])
+
+
+def decay_at(affine: DampingAffine, aero: tuple, amplitude_rad: float) -> AmplitudePoint:
+    """:func:`decay_curve` at one amplitude."""
+    curve = decay_curve(affine, aero, np.array([amplitude_rad]))
+    return AmplitudePoint(float(amplitude_rad), float(curve.decay_per_s[0]),
+                          float(curve.omega_rad_s[0]), float(curve.iad_amplitude_rad[0]),
+                          (float(curve.cmq_shell[0]), float(curve.cmq_iad[0])))
 
 
 @dataclass(frozen=True)
@@ -231,7 +270,11 @@ def limit_cycles(affine: DampingAffine, aero: tuple,
     if points < 2:
         raise InputError("points", "be >= 2", points)
     amplitudes = np.radians(np.linspace(MIN_AMPLITUDE_DEG, max_amplitude_deg, points))
-    scan = [decay_at(affine, aero, float(a)) for a in amplitudes]
+    curve = decay_curve(affine, aero, amplitudes)
+    scan = [AmplitudePoint(float(a), float(b), float(w), float(i), (float(cs), float(ci)))
+            for a, b, w, i, cs, ci in zip(curve.amplitude_rad, curve.decay_per_s,
+                                          curve.omega_rad_s, curve.iad_amplitude_rad,
+                                          curve.cmq_shell, curve.cmq_iad, strict=True)]
 
     def decay(a):
         return decay_at(affine, aero, a).decay_per_s
