@@ -225,3 +225,21 @@ def test_min_stiffness_for_amplitude_settles_at_the_limit():
     assert math.degrees(softer.cycles[0].amplitude_rad) > 10.0
     flown = scenario(15.0, -700.0, answer.kappa_hat, 1.0, locked=False)
     assert settled_amplitude(*flown, 1.0) == pytest.approx(10.0, rel=RELATIVE)
+
+
+def test_the_example_is_illustrative_and_settles_at_its_prediction():
+    from pathlib import Path
+
+    from iadsim import config
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "limit-cycle.toml"
+    assert "ILLUSTRATIVE" in path.read_text()
+    run = config.load(path)
+    _, answer = predicted(run.vehicle, run.environment, run.case)
+    (cycle,) = answer.cycles
+    assert cycle.stable and math.degrees(cycle.amplitude_rad) == pytest.approx(10.547,
+                                                                              abs=1e-3)
+    trajectory = simulate(run.vehicle, run.environment, run.case, run.solver)
+    alpha = np.degrees(np.arctan2(trajectory.states[1], trajectory.states[0]))
+    late = np.abs(alpha[trajectory.time_s > trajectory.time_s[-1] - 20.0]).max()
+    assert late == pytest.approx(math.degrees(cycle.amplitude_rad), rel=RELATIVE)
