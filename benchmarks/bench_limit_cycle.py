@@ -81,13 +81,15 @@ def main() -> None:
     r_after = reference_seconds()
     r = 0.5 * (r_before + r_after)
     cells = amplitudes.settled_amplitude_deg
+    decays = int((cells == 0).sum())
+    cycles = int(np.isfinite(cells).sum()) - decays
     print(f"R = {r_before:.2f} s before, {r_after:.2f} s after")
     print(f"query: {answer.message}")
     print(f"query, CLI in a fresh process: {cli:.3f} s = {cli / r:.2f} R (target <= 1 R)")
     print(f"query, in process:             {in_process:.4f} s = {in_process / r:.3f} R")
     print(f"32 x 32 predicted map:         {mapped:.3f} s = {mapped / r:.2f} R (target <= 5 R);"
-          f" {int((cells == 0).sum())} cells decay, {int(np.isfinite(cells).sum() - (cells == 0).sum())}"
-          f" settle on a limit cycle, {int(np.isposinf(cells).sum())} grow beyond the scan")
+          f" {decays} cells decay, {cycles} settle on a limit cycle, "
+          f"{int(np.isposinf(cells).sum())} grow beyond the scan")
 
 
 if __name__ == "__main__":
