@@ -273,3 +273,12 @@ def test_limit_cycle_map_and_amplitude_requirement(capsys, tmp_path):
     assert document["requirement"] == "max-amplitude"
     assert abs(document["settled_amplitude_deg"] - 10.0) < 1e-6
     assert document["kappa_nm_per_rad"] > 0.0
+
+
+def test_limit_cycle_cli_defaults_are_the_library_ones():
+    from iadsim.cli import design_limit_cycle as cli_side
+    from iadsim.design import limit_cycle, limit_cycle_flight
+
+    assert cli_side.DEFAULT_MAX_AMPLITUDE_DEG == limit_cycle.DEFAULT_MAX_AMPLITUDE_DEG
+    assert cli_side.DEFAULT_SCAN_POINTS == limit_cycle.DEFAULT_SCAN_POINTS
+    assert cli_side.DEFAULT_EVERY_S == limit_cycle_flight.DEFAULT_EVERY_S

@@ -433,3 +433,13 @@ def test_each_solvers_first_chunk_is_handed_out_first_and_no_chunk_is_lost():
     resumed = [c for c in plan if c.index not in (0, 3)]
     assert [c.index for c in dispatch_order(resumed)] == [1, 4, 2]
     assert dispatch_order(plan[3:]) == plan[3:]
+
+
+def test_optional_aero_values_are_paths_of_every_model():
+    """The moment reference point of every model, and the linear model's C_NQ and C_mQ(alpha)
+    terms, are sweep and Monte Carlo paths even when a configuration leaves them out."""
+    known = hats_spec().known_paths
+    for body in ("aeroshell", "iad"):
+        for key in ("moment_reference_x_m", "cnq_per_rad", "cmq_alpha2_per_rad3",
+                    "cmq_alpha4_per_rad5"):
+            assert known[f"vehicle.{body}.aero.{key}"] == "number"

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from iadsim import config
-from iadsim.cli import limit_cycle_cmd
+from iadsim.cli import design_limit_cycle
 from iadsim.cli.common import SECTION_PRESETS, add_run_arguments, overlay_from_args
 from iadsim.design import output
 from iadsim.design.continuation import Box, ContinuationSettings, trace_boundaries
@@ -107,7 +107,7 @@ def register(commands) -> None:
                     "against a finite difference of the re-solved boundary.")
     _common(sensitivity)
     sensitivity.set_defaults(handler=run_sensitivities)
-    limit_cycle_cmd.register(queries)
+    design_limit_cycle.register(queries)
 
 
 # ----------------------------------------------------------------------------- inputs

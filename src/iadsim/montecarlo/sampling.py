@@ -30,7 +30,7 @@ from scipy import stats
 from scipy.stats import qmc
 
 from iadsim.errors import InputError
-from iadsim.sweep.spec import parameter_attributes
+from iadsim.sweep.axes import parameter_attributes
 
 
 def unit_points(sampler: str, runs: int, dimension: int, seed: int,

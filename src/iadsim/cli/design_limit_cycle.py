@@ -16,16 +16,14 @@ import numpy as np
 from iadsim.analysis.modes import trim_state
 from iadsim.cli.common import add_run_arguments, run_config_from_args
 from iadsim.design import output
-from iadsim.design.limit_cycle import (
-    DEFAULT_MAX_AMPLITUDE_DEG,
-    DEFAULT_SCAN_POINTS,
-    aero_of,
-    damping_affine,
-    limit_cycles,
-)
-from iadsim.design.limit_cycle_flight import DEFAULT_EVERY_S, along_flight
 from iadsim.design.references import is_trimmed
 from iadsim.errors import InputError
+
+# The defaults of design.limit_cycle, written here so that building the parser imports no
+# SciPy optimiser or integrator (tests/unit/test_layers.py); a test checks they agree.
+DEFAULT_MAX_AMPLITUDE_DEG = 45.0
+DEFAULT_SCAN_POINTS = 180
+DEFAULT_EVERY_S = 1.0
 
 FORMATS = ("text", "json", "csv")
 FLIGHT_COLUMNS = ("time_s", "mach", "linear_decay_per_s", "stable_amplitude_deg",
@@ -150,6 +148,9 @@ def run(args) -> int:
         raise InputError("--points", "be >= 2", args.points)
     if not 0.0 < args.max_amplitude_deg <= 90.0:
         raise InputError("--max-amplitude-deg", "be in (0, 90]", args.max_amplitude_deg)
+    from iadsim.design.limit_cycle import aero_of, damping_affine, limit_cycles
+    from iadsim.design.limit_cycle_flight import along_flight
+
     run_config = run_config_from_args(args)
     vehicle, environment, case = run_config.vehicle, run_config.environment, run_config.case
     if args.map is not None:
