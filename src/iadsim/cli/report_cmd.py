@@ -42,19 +42,43 @@ def static_maps(dataset_path: Path, output: Path) -> list[Path]:
 
     dataset = sweep_dataset.read(dataset_path)
     rows, columns = "interface.eta_hat", "interface.kappa_hat"
-    if set(dataset["status"].dims) != {rows, columns}:
+    if {rows, columns} - set(dataset.dims) or len(dataset["linear_decay_per_s"].dims) != 2:
         return []
 
     def grid(name):
         return np.asarray(dataset[name].transpose(rows, columns).values)
 
     kappa, eta = dataset[columns].values, dataset[rows].values
-    regimes = grid("regime").astype(object)
-    regimes[grid("status") != "success"] = "failed"
-    out = [figures.regime_maps(kappa, eta, {dataset.attrs.get("title", ""): regimes},
-                               output / "regimes.png")]
+    out = []
+    if "regime" in dataset:  # not in a --linear-only sweep
+        regimes = grid("regime").astype(object)
+        regimes[grid("status") != "success"] = "failed"
+        out.append(figures.regime_maps(kappa, eta, {dataset.attrs.get("title", ""): regimes},
+                                       output / "regimes.png"))
     if "b_long_per_s" in dataset:
         out.append(figures.decay_maps(kappa, eta, grid("b_long_per_s"),
                                       grid("fit_accepted").astype(bool),
                                       grid("linear_decay_per_s"), output / "decay.png"))
+    out += _limit_cycle_maps(dataset, kappa, eta, grid, output)
     return out
+
+
+def _limit_cycle_maps(dataset, kappa, eta, grid, output: Path) -> list[Path]:
+    """limit-cycle.png: the predicted settled amplitude (constant velocity, a C_mQ(alpha))
+    beside the sweep's simulated one, whichever of the two exist."""
+    from iadsim.design import figures as design_figures
+    from iadsim.design.limit_cycle_map import predicted_for_sweep
+
+    panels = {}
+    predicted = predicted_for_sweep(dataset)
+    if predicted is not None:
+        panels["predicted (describing function, no integration)"] = (
+            kappa, eta, predicted.settled_amplitude_deg)
+    if "limit_cycle_amplitude_deg" in dataset and np.isfinite(
+            grid("limit_cycle_amplitude_deg")).any():
+        panels["simulated (limit-cycle regime)"] = (kappa, eta,
+                                                    grid("limit_cycle_amplitude_deg"))
+    if not panels:
+        return []
+    return [design_figures.save_amplitude_maps(output / "limit-cycle.png", panels,
+                                               dataset.attrs.get("title", ""))]

@@ -249,3 +249,35 @@ def min_stiffness_for_amplitude(models, aero, eta_hat: float, max_amplitude_deg:
     return AmplitudeStiffnessAnswer(eta_hat, max_amplitude_deg, kappa_hat, kappa,
                                     float(settled[0]), lost_at, first == 0,
                                     labels[int(index[0])], message)
+
+
+def predicted_for_sweep(dataset) -> AmplitudeMap | None:
+    """The predicted map over a constant-velocity sweep's own kappa_hat x eta_hat, or None
+    when the sweep is not one (other axes, a free flight, a locked hinge) or no body's
+    C_mQ depends on alpha (then no amplitude balances)."""
+    from iadsim import config, paths
+    from iadsim.design.references import is_trimmed
+    from iadsim.sweep.spec import from_json
+
+    rows, columns = paths.HAT_PATHS[1], paths.HAT_PATHS[0]
+    if "spec_json" not in dataset.attrs:
+        return None
+    spec = from_json(dataset.attrs["spec_json"])
+    if set(spec.dims) != {rows, columns}:
+        return None
+    run = config.from_dict(paths.apply(spec.explicit, {columns: 1.0, rows: 1.0}))
+    if not is_trimmed(run.case) or run.vehicle.rigid:
+        return None
+    probe = np.radians([1e-3, 5.0, 20.0])
+    if all(np.ptp(_damping_curve(getattr(run.vehicle, name).aero, probe, run.case)) == 0.0
+           for name in BODIES):
+        return None
+    from iadsim.analysis.modes import trim_state
+
+    return predicted_map(run.vehicle, run.environment, run.case,
+                         trim_state(run.environment, run.case), dataset[columns].values,
+                         dataset[rows].values)
+
+
+def _damping_curve(model, alpha_rad, case):
+    return np.asarray(model.pitch_damping(alpha_rad, case.initial.mach, np), dtype=float)
