@@ -243,3 +243,24 @@ def test_the_example_is_illustrative_and_settles_at_its_prediction():
     alpha = np.degrees(np.arctan2(trajectory.states[1], trajectory.states[0]))
     late = np.abs(alpha[trajectory.time_s > trajectory.time_s[-1] - 20.0]).max()
     assert late == pytest.approx(math.degrees(cycle.amplitude_rad), rel=RELATIVE)
+
+
+def test_a_tabulated_pitch_damping_predicts_the_polynomials_cycle():
+    """The issue's form: the aeroshell's C_mQ as a table of c0 + c2 alpha^2 (with Table 2's
+    static coefficients tabulated too) gives the polynomial model's amplitude."""
+    from iadsim.aero.tabulated import TabulatedAero
+
+    vehicle, environment, case = scenario(1.2, -444.0)
+    shell = vehicle.aeroshell.aero
+    alpha_deg = np.arange(0.0, 41.0, 1.0)
+    alpha = np.radians(alpha_deg)[:, None]
+    ca, cn, cm = shell.coefficients(alpha, 4.5)
+    table = TabulatedAero(alpha_deg=alpha_deg, mach=np.array([4.5]), ca=ca, cn=cn, cm=cm,
+                          cmq=shell.pitch_damping(alpha, 4.5))
+    amplitude = np.radians([2.0, 8.0, 20.0])
+    np.testing.assert_allclose(effective_damping(table, amplitude, 4.5),
+                               effective_damping(shell, amplitude, 4.5), rtol=1e-4)
+    tabulated = replace(vehicle, aeroshell=replace(vehicle.aeroshell, aero=table))
+    (ours,) = predicted(tabulated, environment, case)[1].cycles
+    (theirs,) = predicted(vehicle, environment, case)[1].cycles
+    assert ours.amplitude_rad == pytest.approx(theirs.amplitude_rad, rel=1e-3)
