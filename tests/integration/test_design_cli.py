@@ -282,3 +282,20 @@ def test_limit_cycle_cli_defaults_are_the_library_ones():
     assert cli_side.DEFAULT_MAX_AMPLITUDE_DEG == limit_cycle.DEFAULT_MAX_AMPLITUDE_DEG
     assert cli_side.DEFAULT_SCAN_POINTS == limit_cycle.DEFAULT_SCAN_POINTS
     assert cli_side.DEFAULT_EVERY_S == limit_cycle_flight.DEFAULT_EVERY_S
+
+
+def test_limit_cycle_along_a_free_flight(capsys, tmp_path):
+    path = tmp_path / "lc.toml"
+    path.write_text(LIMIT_CYCLE_TOML.replace("rigid = true\n", "").replace(
+        'preset = "constant-velocity"', 'preset = "free-flight"').replace(
+        "kappa_hat = 1.0", "kappa_hat = 1000.0").replace("eta_hat = 1.0", "eta_hat = 2.0"))
+    code, out, _ = run(capsys, "design", "limit-cycle", str(path), "--every", "4",
+                       "--format", "json")
+    assert code == 0
+    points = json.loads(out)["points"]
+    assert len(points) >= 5 and points[1]["time_s"] == 4.0
+    for point in points[1:-1]:
+        assert point["limit_cycles"][0]["stable"]
+        assert abs(point["energy_amplitude_deg"] / point["simulated_envelope_deg"] - 1) < 0.01
+    code, out, _ = run(capsys, "design", "limit-cycle", str(path), "--every", "4")
+    assert code == 0 and "energy A [deg]" in out.splitlines()[0]
