@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from scipy.optimize import leastsq
 from threadpoolctl import threadpool_limits
 
-from iadsim.analysis import eq28_kernels, fit, lmder
+from iadsim.analysis import eq28_kernels, fit, fit_refinement, lmder
 from iadsim.analysis.eq28_terms import BLOCK, Problems, blockable
 from iadsim.analysis.fast_fit import fit_many
 from iadsim.analysis.fit import fit_decay
@@ -202,7 +202,8 @@ def test_residuals_and_normal_equations_by_blocks_are_the_explicit_ones():
     normal, gradient = problems.normal_equations(index, x, evaluation)
     for p, vector in enumerate(params):
         time, unit = problems.records[p]
-        model = fit._Model(fit._Samples(time), unit, problems.kinds[p], problems.offsets[p])
+        model = fit_refinement.Eq28Model(fit_refinement.Samples(time), unit, problems.kinds[p],
+                                         problems.offsets[p])
         residual = model.residual(vector)
         rows = model.jacobian_rows(vector)
         slots = problems.slots[p]
@@ -245,7 +246,8 @@ def test_iterates_are_minpacks(name):
     prepared = fit.prepare(*RECORDS[name])
     guess = prepared.guesses[0]
     kinds, x0 = fit.start_vector(guess)
-    model = fit._Model(fit._Samples(prepared.time), prepared.signal, kinds, False)
+    model = fit_refinement.Eq28Model(fit_refinement.Samples(prepared.time), prepared.signal,
+                                     kinds, False)
     want, _, info, _, _ = leastsq(model.residual, x0, Dfun=model.jacobian_rows,
                                   full_output=True, col_deriv=True, ftol=fit.TOLERANCE,
                                   xtol=fit.TOLERANCE, gtol=fit.TOLERANCE,

@@ -9,19 +9,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import least_squares
 
-from iadsim.analysis import fit
+from iadsim.analysis import fit, fit_refinement
 from iadsim.analysis.fit import (
     MAX_EVALUATIONS,
     MAX_GROWTH,
     FitResult,
-    _least_squares,
-    _Mode,
-    _Model,
-    _powers,
-    _Samples,
     fit_decay,
     pencil_poles,
 )
+from iadsim.analysis.fit_pencil import PencilMode, block_powers
+from iadsim.analysis.fit_refinement import Eq28Model, Samples
+from iadsim.analysis.fit_refinement import least_squares as refine_modes
 from iadsim.errors import InputError
 
 TIME = np.linspace(0.0, 5.0, 1001)  # the paper's 5 s constant-velocity record at 200 /s
@@ -291,7 +289,7 @@ def test_a_refinement_out_of_evaluations_says_so(monkeypatch):
     noise = np.random.default_rng(3).normal(0.0, 0.02, TIME.size)
     alpha = signal(TIME, TWO_MODE_CASES["separated"]) + noise
     assert fit_decay(TIME, alpha).refinement == ""  # converged
-    monkeypatch.setattr(fit, "MAX_EVALUATIONS", 1)
+    monkeypatch.setattr(fit_refinement, "MAX_EVALUATIONS", 1)  # (where the refinement reads it)
     result = fit_decay(TIME, alpha)
     assert result.refinement == "refinement stopped at its 1-evaluation limit"
     assert fit.refinement_stop(1) == "" and "rounding" in fit.refinement_stop(6)
@@ -308,7 +306,7 @@ def _direct(time, b, omega):
 @pytest.mark.parametrize("b, omega", [(-0.3, 10.0), (0.2, 41.0), (-5.0, 0.0), (0.0, 3.0),
                                       (-0.02, 1256.0)])
 def test_basis_by_blocks_is_the_exponential_to_a_few_ulp(b, omega):
-    samples = _Samples(FLIGHT)
+    samples = Samples(FLIGHT)
     assert samples.uniform == FLIGHT.size - 1  # the stopping point is the tail
     got, want = samples.exponential(b, omega), _direct(FLIGHT, b, omega)
     assert (got.dtype == complex) == (omega != 0.0)
@@ -321,12 +319,12 @@ def test_basis_by_blocks_is_the_exponential_to_a_few_ulp(b, omega):
 @pytest.mark.parametrize("b", [4.0, -40.0])
 def test_basis_beyond_the_growth_cap_is_the_clipped_formula_bit_for_bit(time, b):
     # e^{4 x 16.9} > e^60 and e^{-40 x 16.9} < e^-600: the model's exponent is clipped
-    assert np.array_equal(_Samples(time).exponential(b, 7.0), _direct(time, b, 7.0))
+    assert np.array_equal(Samples(time).exponential(b, 7.0), _direct(time, b, 7.0))
 
 
 def test_basis_off_a_uniform_grid_is_the_direct_formula():
     time = FLIGHT * (1 + 1e-3 * np.sin(FLIGHT))
-    samples = _Samples(time)
+    samples = Samples(time)
     assert samples.uniform == 0
     assert np.array_equal(samples.exponential(-0.3, 10.0), _direct(time, -0.3, 10.0))
 
@@ -335,7 +333,7 @@ def test_basis_off_a_uniform_grid_is_the_direct_formula():
 def test_vandermonde_powers_by_blocks(count):
     z = np.exp(np.array([-0.001 + 0.05j, 0.002 - 0.3j, -0.01 + 0j, 0.1j]))
     want = z[None, :] ** np.arange(count)[:, None]
-    np.testing.assert_allclose(_powers(z, count), want, rtol=1e-12)
+    np.testing.assert_allclose(block_powers(z, count), want, rtol=1e-12)
 
 
 @pytest.mark.parametrize("kinds, offset", [((True, True), False), ((True, False), True),
@@ -344,7 +342,7 @@ def test_jacobian_rows_are_the_derivatives_of_the_residual(kinds, offset):
     rng = np.random.default_rng(3)
     params = np.concatenate([[-0.3, 9.0, 0.8, -0.4] if osc else [-2.0, 0.5] for osc in kinds]
                             + ([[0.1]] if offset else []))
-    model = _Model(_Samples(TIME), rng.normal(size=TIME.size), kinds, offset)
+    model = Eq28Model(Samples(TIME), rng.normal(size=TIME.size), kinds, offset)
     rows = model.jacobian_rows(params).copy()
     for index in range(params.size):
         step = np.zeros(params.size)
@@ -354,7 +352,7 @@ def test_jacobian_rows_are_the_derivatives_of_the_residual(kinds, offset):
 
 
 def test_an_oscillating_mode_at_zero_frequency_keeps_its_four_derivatives():
-    model = _Model(_Samples(TIME), np.zeros(TIME.size), (True,), False)
+    model = Eq28Model(Samples(TIME), np.zeros(TIME.size), (True,), False)
     params = np.array([-0.3, 0.0, 0.8, -0.4])
     rows = model.jacobian_rows(params)
     envelope = np.exp(-0.3 * TIME)
@@ -405,8 +403,8 @@ def test_refinement_is_the_term_by_term_minpack_run(seed, time):
     rng = np.random.default_rng(seed)
     truth = [(1.0, -0.3, 10.0, 0.2), (0.2, -4.0, 0.0, 0.0)]  # pitch and a hinge root
     alpha = signal(time, truth) + rng.normal(0.0, 0.02, time.size)
-    guess = [_Mode(-0.25, 10.2, 0.9, -0.1, 1.0), _Mode(-4.5, 0.0, 0.15, 0.0, 0.1)]
-    modes, _, residual, _ = _least_squares(time, alpha, guess, None)
+    guess = [PencilMode(-0.25, 10.2, 0.9, -0.1, 1.0), PencilMode(-4.5, 0.0, 0.15, 0.0, 0.1)]
+    modes, _, residual, _ = refine_modes(time, alpha, guess, None)
     got = np.concatenate([[b, w, c, s] if w else [b, c] for b, w, c, s in modes])
     want = _term_by_term_minpack(time, alpha, guess)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)

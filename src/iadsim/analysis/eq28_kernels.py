@@ -6,8 +6,8 @@ grid, the normal equations through the Gram matrices of the fine rows F and the 
 vectors V, see :func:`iadsim.analysis.eq28_terms._nonzeros`); here it runs as loops
 compiled by numba, so a problem costs its arithmetic and no array temporaries.  A problem
 whose trial point makes a mode grow more than e^MAX_GROWTH over the record is evaluated as
-the reference model (:class:`iadsim.analysis.fit._Model`) evaluates it, with the exponent
-clipped at each sample, sample by sample.
+the reference model (:class:`iadsim.analysis.fit_refinement.Eq28Model`) evaluates it, with
+the exponent clipped at each sample, sample by sample.
 
 Reproducibility: each problem is one loop nest over its own data, so its bits depend on
 nothing else -- not on the other problems of a batch, their number or the padded widths

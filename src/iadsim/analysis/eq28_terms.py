@@ -19,7 +19,7 @@ mode (and ones for the offset).  With row a of the Jacobian on the blocks equal 
 a few small matrix products instead of the m x n Jacobian and its m x n x n product.  The
 samples that do not fill a block (the last partial block and an appended stopping point)
 are added term by term.  Residuals and normal equations agree with
-:class:`iadsim.analysis.fit._Model` to a few ulp (``tests/unit/test_fast_fit.py``).
+:class:`iadsim.analysis.fit_refinement.Eq28Model` to a few ulp (``tests/unit/test_fast_fit.py``).
 
 Where a trial point makes a mode grow beyond the limit at which that model clips the
 exponential, the problem is evaluated as that model evaluates it, sample by sample
@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from iadsim.analysis import eq28_kernels, fit
+from iadsim.analysis import eq28_kernels, fit_refinement
 from iadsim.analysis.eq28_kernels import BLOCK, SLOTS
 
 #: The offset's slot (after (B, w, c, s) of two modes).
@@ -65,7 +65,7 @@ _ROW, _FINE, _VECTOR, _SIGN = _nonzeros()
 
 
 def slots_of(kinds: tuple[bool, ...], offset: bool) -> list[int]:
-    """The slots of the reference's parameter vector (``fit._unpack`` order)."""
+    """The slots of the reference's parameter vector (``fit_refinement.unpack`` order)."""
     slots = []
     for mode, oscillating in enumerate(kinds):
         slots += [4 * mode + k for k in ((0, 1, 2, 3) if oscillating else (0, 2))]
@@ -74,7 +74,7 @@ def slots_of(kinds: tuple[bool, ...], offset: bool) -> list[int]:
 
 def blockable(time: np.ndarray) -> bool:
     """Whether a record (local time from 0) has a uniform prefix of two blocks or more."""
-    return fit._uniform_prefix(time) >= 2 * BLOCK
+    return fit_refinement.uniform_prefix(time) >= 2 * BLOCK
 
 
 class Evaluation:
@@ -101,7 +101,7 @@ class Problems:
         self.active = np.zeros((count, SLOTS), dtype=bool)
         for p, slots in enumerate(self.slots):
             self.active[p, slots] = True
-        uniform = np.array([fit._uniform_prefix(time) for time, _ in records])
+        uniform = np.array([fit_refinement.uniform_prefix(time) for time, _ in records])
         self.blocks = uniform // BLOCK
         split = self.blocks * BLOCK
         extra = np.array([time.size for time, _ in records]) - split

@@ -33,6 +33,7 @@ from threadpoolctl import threadpool_limits
 
 from iadsim import checks
 from iadsim.analysis import fit as reference
+from iadsim.analysis import fit_refinement as refinement
 from iadsim.analysis import lmder
 from iadsim.analysis.eq28_terms import Problems, blockable
 from iadsim.analysis.fit import FitResult, Prepared
@@ -44,7 +45,7 @@ RECORDS_PER_BATCH = 64
 def _minpack(item: Prepared, guess):
     """The reference refinement of one guess (MINPACK itself)."""
     try:
-        return reference._least_squares(item.time, item.signal, guess, None)
+        return refinement.least_squares(item.time, item.signal, guess, None)
     except (ValueError, np.linalg.LinAlgError):
         return None
 
@@ -55,7 +56,7 @@ def _refine_batch(items: list[Prepared]) -> list[list]:
     owners, records, kinds, starts = [], [], [], []
     for record, item in enumerate(items):
         for index, guess in enumerate(item.guesses):
-            kind, params = reference.start_vector(guess)
+            kind, params = refinement.start_vector(guess)
             owners.append((record, index))
             records.append((item.time, item.signal))
             kinds.append(kind)
@@ -63,8 +64,8 @@ def _refine_batch(items: list[Prepared]) -> list[list]:
     problems = Problems(records, kinds, [False] * len(records))
     x0 = np.array([problems.vector(p, params) for p, params in enumerate(starts)])
     x, evaluation, info, _ = lmder.lmder(
-        problems, x0, ftol=reference.TOLERANCE, xtol=reference.TOLERANCE,
-        gtol=reference.TOLERANCE, maxfev=reference.MAX_EVALUATIONS)
+        problems, x0, ftol=refinement.TOLERANCE, xtol=refinement.TOLERANCE,
+        gtol=refinement.TOLERANCE, maxfev=refinement.MAX_EVALUATIONS)
     refined = [[None] * len(item.guesses) for item in items]
     for p, (record, index) in enumerate(owners):
         if info[p] == lmder.NOT_FINITE:
@@ -74,10 +75,10 @@ def _refine_batch(items: list[Prepared]) -> list[list]:
         # reproducible: leastsq from one such start ended at B = 0.331 on its first call
         # and at 0.547 on later calls in the same process.)
         modes = [tuple(float(v) for v in mode)
-                 for mode in reference._unpack(problems.params(p, x[p]), kinds[p])]
+                 for mode in refinement.unpack(problems.params(p, x[p]), kinds[p])]
         residual = problems.full_residual(p, *evaluation.residual(p))
         stop = ("refinement stopped at its last accepted point (rank-deficient Jacobian)"
-                if info[p] == lmder.RANK_DEFICIENT else reference.refinement_stop(int(info[p])))
+                if info[p] == lmder.RANK_DEFICIENT else refinement.refinement_stop(int(info[p])))
         refined[record][index] = (modes, 0.0, residual, stop)
     return refined
 

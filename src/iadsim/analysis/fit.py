@@ -15,6 +15,30 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from iadsim import checks
+from iadsim.analysis.fit_pencil import (
+    ABSENT_MODE_ENERGY,
+    MAX_PENCIL_COLUMNS,
+    MAX_PENCIL_POLES,
+    NOISE_PLATEAU_FACTOR,
+    SINGULAR_FLOOR,
+    UNIFORM_STEP_RTOL,
+    PencilMode,
+    degenerate,
+    distinct,
+    modes_from_poles,
+    pencil_poles,
+    uniform_grid,
+)
+from iadsim.analysis.fit_refinement import (
+    MAX_EVALUATIONS,
+    MAX_GROWTH,
+    MIN_EXPONENT,
+    TOLERANCE,
+    Samples,
+    least_squares,
+    refinement_stop,
+    start_vector,
+)
 
 #: The paper's acceptance rule: R^2 in excess of 0.99 (Sec. III.B).
 PAPER_R2_THRESHOLD = 0.99
@@ -22,34 +46,8 @@ PAPER_R2_THRESHOLD = 0.99
 #: Fewest samples a fit is attempted on (8 parameters need clearly more than 8 points).
 MIN_SAMPLES = 24
 
-#: Matrix-pencil parameter L is N/3 (Hua & Sarkar 1990's recommended N/3..N/2) but at most
-#: this many Hankel columns, which keeps the pencil at ~2 ms for a 1000-sample signal.
-MAX_PENCIL_COLUMNS = 80
-
-#: At most this many poles are kept from the pencil before the two strongest modes are
-#: chosen (over-estimating the order and discarding weak poles is more robust in noise).
-MAX_PENCIL_POLES = 12
-
-#: Largest growth exp(B T) over the record that a mode may have (pencil poles beyond it are
-#: spurious, and the model's exponentials are capped there in the refinement).
-MAX_GROWTH = 60.0
-
-#: Lowest exponent B t the model's exponentials are clipped at (e^-600 ~ 1e-261).
-MIN_EXPONENT = -10.0 * MAX_GROWTH
-
-#: A singular value of the Hankel matrix counts as signal when above this fraction of the
-#: largest one (and above the noise plateau, see ``_model_order``); the Gram-matrix route of
-#: :func:`pencil_poles` resolves singular values down to about sqrt(eps) = 1.5e-8.
-SINGULAR_FLOOR = 1e-7
-
-#: Factor over the noise plateau of the Hankel singular values (see ``_model_order``).
-NOISE_PLATEAU_FACTOR = 2.0
-
 #: How many distinct pencil modes (strongest first) are tried as the second mode.
 SECOND_MODE_TRIES = 3
-
-#: A second mode whose share of the signal energy is below this is "absent": one-mode fit.
-ABSENT_MODE_ENERGY = 1e-6
 
 #: A mode completing less than half a cycle while it is visible is not an oscillation: it
 #: cannot be "the longer-period motion" whose B the paper reads (it is a drift, offset or
@@ -67,15 +65,6 @@ VISIBLE_DECAY_FACTOR = 100.0
 #: cubic term of C_A cos^2 alpha decays like e^{3Bt}), which eq (28) cannot represent:
 #: fitting it as a second mode splits one motion into two ill-conditioned halves.
 DISTINCT_MODE_FRACTION = 0.25
-
-#: Levenberg-Marquardt evaluation budget per start (a good start converges in 10-30).
-MAX_EVALUATIONS = 200
-
-#: MINPACK's ftol, xtol and gtol of the refinement.
-TOLERANCE = 1e-12
-
-#: Relative non-uniformity of the time step above which the pencil works on a resampled grid.
-UNIFORM_STEP_RTOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -160,297 +149,6 @@ def _rejected(reason: str, r2: float = math.nan) -> FitResult:
     return FitResult(nan, nan, nan, nan, nan, nan, nan, nan, nan, r2, False, reason, 0)
 
 
-# ----------------------------------------------------------------------------- the pencil
-
-
-def _uniform(time: np.ndarray, signal: np.ndarray) -> tuple[float, np.ndarray]:
-    """(step, samples) on a uniform grid: the data itself when already uniform."""
-    steps = np.diff(time)
-    step = float(np.median(steps))
-    if np.max(np.abs(steps - step)) <= UNIFORM_STEP_RTOL * step:
-        return step, signal
-    count = int(round((time[-1] - time[0]) / step)) + 1
-    grid = time[0] + step * np.arange(count)
-    return step, np.interp(grid, time, signal)
-
-
-def _model_order(singular: np.ndarray) -> int:
-    """Number of singular values above the floor and clearly above the noise plateau.
-
-    The noise plateau is the median of the lower half of the spectrum; a signal singular
-    value must exceed it ``NOISE_PLATEAU_FACTOR`` times.  For white noise the largest noise
-    singular value of the (N - L) x (L + 1) Hankel matrix is about
-    (1 + sqrt((L + 1) / (N - L))) times the median, 1.3 for N = 1000, L = 80.  Noiseless
-    data have a plateau at round-off.
-    """
-    plateau = float(np.median(singular[len(singular) // 2:]))
-    floor = max(SINGULAR_FLOOR * singular[0], NOISE_PLATEAU_FACTOR * plateau)
-    return int(min(np.count_nonzero(singular > floor), MAX_PENCIL_POLES))
-
-
-def pencil_poles(signal: np.ndarray, step_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous-time poles s_i and complex residues h_i with y_k ~ sum h_i exp(s_i k dt).
-
-    Notes
-    -----
-    Matrix-pencil method (Hua & Sarkar, IEEE Trans. ASSP 38(5), 1990; Sarkar & Pereira,
-    IEEE Antennas Propag. Mag. 37(1), 1995): SVD of the Hankel matrix, truncation to the
-    model order, poles from the eigenvalues of the shifted right-singular-vector pencil,
-    residues by linear least squares on the Vandermonde matrix.
-    """
-    n = signal.size
-    columns = max(2, min(n // 3, MAX_PENCIL_COLUMNS))
-    hankel = np.lib.stride_tricks.sliding_window_view(signal, columns + 1)
-    # Right singular vectors from the small Gram matrix: a tall SVD is slow under threaded
-    # BLAS on a busy machine, and the lost accuracy (singular values below sqrt(eps) of the
-    # largest) only concerns modes far weaker than any eq-28 fit keeps.
-    gram = hankel.T @ hankel
-    eigenvalues, vectors = np.linalg.eigh(gram)
-    order_index = np.argsort(eigenvalues)[::-1]
-    singular = np.sqrt(np.clip(eigenvalues[order_index], 0.0, None))
-    order = _model_order(singular)
-    if order == 0:
-        return np.empty(0, complex), np.empty(0, complex)
-    v = vectors[:, order_index[:order]]
-    z = np.linalg.eigvals(np.linalg.lstsq(v[:-1], v[1:], rcond=None)[0]).astype(complex)
-    # Drop vanishing poles and spurious ones growing more than e^MAX_GROWTH over the record
-    # (their powers would overflow the Vandermonde matrix).
-    z = z[np.isfinite(z) & (np.abs(z) > 1e-12)]
-    z = z[np.log(np.abs(z)) * (n - 1) <= MAX_GROWTH]
-    if z.size == 0:
-        return np.empty(0, complex), np.empty(0, complex)
-    vandermonde = _powers(z, n)
-    residues = np.linalg.lstsq(vandermonde, signal.astype(complex), rcond=None)[0]
-    return np.log(z) / step_s, residues
-
-
-def _powers(z: np.ndarray, count: int) -> np.ndarray:
-    """z_i^k for k < count (row k) by blocks, z^{K j + i} = z^{K j} z^i with K ~ sqrt(count):
-    2 sqrt(count) complex powers per pole instead of count (``z ** k`` of complex z cost
-    20 ms of a 4000-sample record), each within a few ulp of ``z ** k``."""
-    block = math.isqrt(max(count - 1, 0)) + 1
-    fine = z[None, :] ** np.arange(block)[:, None]
-    coarse = z[None, :] ** (block * np.arange(-(-count // block)))[:, None]
-    return (coarse[:, None, :] * fine[None, :, :]).reshape(-1, z.size)[:count]
-
-
-def _window_energy(b: float, duration: float) -> float:
-    """Integral of e^{2bt} over [0, duration] (exponent clipped to stay finite)."""
-    exponent = min(2.0 * b * duration, 700.0)
-    if abs(exponent) < 1e-9:
-        return duration
-    return math.expm1(exponent) / (2.0 * b)
-
-
-def _distinct(b1: float, w1: float, b2: float, w2: float, resolution: float) -> bool:
-    """Whether two poles b + i w are separable modes: frequencies apart by the resolution,
-    or, for two slow (below-resolution) frequencies, decay rates apart by it."""
-    w1, w2 = abs(w1), abs(w2)
-    if abs(w1 - w2) >= resolution:
-        return True
-    return max(w1, w2) < resolution and abs(b1 - b2) >= resolution
-
-
-def _degenerate(modes, duration: float, resolution: float) -> bool:
-    """A refined two-mode fit that collapsed onto one pole or left one mode negligible."""
-    (b1, w1, c1, s1), (b2, w2, c2, s2) = modes
-    if not _distinct(b1, w1, b2, w2, resolution):
-        return True
-    energies = [(c1 * c1 + s1 * s1) * _window_energy(b1, duration),
-                (c2 * c2 + s2 * s2) * _window_energy(b2, duration)]
-    return min(energies) <= ABSENT_MODE_ENERGY * sum(energies)
-
-
-@dataclass(frozen=True)
-class _Mode:
-    """A starting mode: decay, frequency (0 for an aperiodic pole), cos and sin amplitudes."""
-
-    b: float
-    omega: float
-    c: float
-    s: float
-    energy: float
-
-
-def _modes_from_poles(poles, residues, duration: float) -> list[_Mode]:
-    """Real modes of the pencil (conjugate pairs merged), strongest first."""
-    modes = []
-    for pole, residue in zip(poles, residues, strict=True):
-        if pole.imag < -1e-9 * max(1.0, abs(pole)):
-            continue  # the conjugate of a pole kept below
-        b, omega = float(pole.real), abs(float(pole.imag))
-        if omega * duration < 1e-6:  # real pole: h exp(b t)
-            c, s = float(residue.real), 0.0
-            omega = 0.0
-        else:  # h e^{st} + conj  = 2 Re(h) e^{bt} cos(wt) - 2 Im(h) e^{bt} sin(wt)
-            c, s = 2.0 * float(residue.real), -2.0 * float(residue.imag)
-        modes.append(_Mode(b, omega, c, s, (c * c + s * s) * _window_energy(b, duration)))
-    return sorted(modes, key=lambda mode: -mode.energy)
-
-
-# ----------------------------------------------------------------------------- least squares
-
-
-def _unpack(params: np.ndarray, kinds: tuple[bool, ...]):
-    """Yield (b, omega, c, s) per mode; ``kinds`` says which modes oscillate."""
-    index = 0
-    for oscillating in kinds:
-        if oscillating:
-            yield params[index], params[index + 1], params[index + 2], params[index + 3]
-            index += 4
-        else:
-            yield params[index], 0.0, params[index + 1], 0.0
-            index += 2
-
-
-class _Samples:
-    """Sample times with their uniform prefix t_k = k dt recognised (a simulation's grid;
-    an appended stopping point is the tail).
-
-    On the prefix, with k = K j + i (K = ceil(sqrt(N))), e^{(B + i w) t_k} is the product
-    e^{(B + i w) K j dt} e^{(B + i w) i dt}: about 2 sqrt(N) complex exponentials and one
-    outer product instead of an exp, a cos and a sin per sample (a cos cost 46 ns per
-    sample here), each value within a few ulp of the direct one.
-    """
-
-    def __init__(self, time: np.ndarray) -> None:
-        self.time = time
-        self.uniform = _uniform_prefix(time)
-        block = math.isqrt(max(self.uniform - 1, 0)) + 1
-        step = float(time[1] - time[0])
-        self.fine = step * np.arange(block)
-        self.coarse = (step * block) * np.arange(-(-self.uniform // block))
-        self.tail = time[self.uniform:]
-
-    def exponential(self, b: float, omega: float) -> np.ndarray:
-        """e^{(B + i w) t} at the samples (real for w = 0), its exponent clipped to
-        [MIN_EXPONENT, MAX_GROWTH] as in the reference model."""
-        exponent = b * float(self.time[-1])
-        if self.uniform < 2 or not MIN_EXPONENT <= exponent <= MAX_GROWTH:
-            envelope = np.exp(np.clip(b * self.time, MIN_EXPONENT, MAX_GROWTH))
-            return envelope if omega == 0.0 else envelope * np.exp(1j * omega * self.time)
-        pole = b if omega == 0.0 else complex(b, omega)  # (no clipping within the record)
-        coarse, fine = np.exp(pole * self.coarse), np.exp(pole * self.fine)
-        out = np.empty(coarse.size * fine.size + self.tail.size, dtype=coarse.dtype)
-        np.multiply.outer(coarse, fine, out=out[:coarse.size * fine.size].reshape(
-            coarse.size, fine.size))
-        count = self.uniform
-        out[count:count + self.tail.size] = np.exp(pole * self.tail)
-        return out[:self.time.size]
-
-
-def _uniform_prefix(time: np.ndarray) -> int:
-    """Length of the prefix with t_k = k (t_1 - t_0) to rounding (0 when t_0 != 0)."""
-    if time.size < 2 or time[0] != 0.0:
-        return 0
-    step = float(time[1])
-    tolerance = 8.0 * np.finfo(float).eps * float(time[-1])
-    for count in (time.size, time.size - 1):
-        if np.max(np.abs(time[:count] - step * np.arange(count))) <= tolerance:
-            return count
-    return 0
-
-
-class _Model:
-    """Eq (28) for one guess on (time, signal): residual and Jacobian (rows: d/d parameter,
-    MINPACK's ``col_deriv``) share the exponentials of the parameter vector evaluated last
-    (MINPACK asks for the Jacobian at the point whose residual it has just accepted).
-
-    Per oscillating mode, with z = e^{(B + i w) t} and u = (s + i c) z:
-    e^{Bt}(c cos wt + s sin wt) = Im u, its w-derivative t Re u, B-derivative t Im u,
-    c- and s-derivatives Re z, Im z.
-    """
-
-    def __init__(self, samples: _Samples, signal: np.ndarray, kinds: tuple[bool, ...],
-                 offset: bool) -> None:
-        self.samples, self.signal, self.kinds, self.offset = samples, signal, kinds, offset
-        self._key, self._terms = None, []
-
-    def _terms_at(self, params: np.ndarray):
-        """Per mode (z, u) as above; for an aperiodic mode (e^{Bt}, c e^{Bt})."""
-        key = params.tobytes()
-        if key != self._key:
-            terms = []
-            for (b, omega, c, s), oscillating in zip(_unpack(params, self.kinds), self.kinds,
-                                                     strict=True):
-                z = self.samples.exponential(float(b), float(omega))
-                if oscillating:  # (complex also where an iterate has w = 0 exactly)
-                    z = z.astype(complex, copy=False)
-                terms.append((z, complex(s, c) * z if oscillating else c * z))
-            self._key, self._terms = key, terms
-        return self._terms
-
-    def residual(self, params: np.ndarray) -> np.ndarray:
-        total = np.full_like(self.signal, params[-1] if self.offset else 0.0)
-        for _, u in self._terms_at(params):
-            total += u if u.dtype != complex else u.imag
-        return total - self.signal
-
-    def jacobian_rows(self, params: np.ndarray) -> np.ndarray:
-        time = self.samples.time
-        rows = np.empty((params.size, time.size))
-        index = 0
-        for z, u in self._terms_at(params):
-            if z.dtype != complex:
-                np.multiply(time, u, out=rows[index])
-                rows[index + 1] = z
-                index += 2
-                continue
-            np.multiply(time, u.imag, out=rows[index])
-            np.multiply(time, u.real, out=rows[index + 1])
-            rows[index + 2], rows[index + 3] = z.real, z.imag
-            index += 4
-        if self.offset:
-            rows[index] = 1.0
-        return rows
-
-
-def start_vector(guess: list[_Mode]) -> tuple[tuple[bool, ...], np.ndarray]:
-    """(kinds, parameter vector in ``_unpack`` order) of a guess of pencil modes; an
-    aperiodic mode (omega = 0) has no omega and s."""
-    kinds = tuple(mode.omega > 0.0 for mode in guess)
-    params = []
-    for mode in guess:
-        params += [mode.b, mode.omega, mode.c, mode.s] if mode.omega > 0.0 else [mode.b, mode.c]
-    return kinds, np.asarray(params, float)
-
-
-def refinement_stop(info: int) -> str:
-    """What ended a refinement, from MINPACK's ``info`` (1-8): "" for convergence (1-4)."""
-    if 1 <= info <= 4:
-        return ""
-    if info == 5:
-        return f"refinement stopped at its {MAX_EVALUATIONS}-evaluation limit"
-    if 6 <= info <= 8:
-        return (f"refinement stopped where its tolerances are below rounding (MINPACK info "
-                f"{info})")
-    return f"refinement ended with MINPACK info {info}"
-
-
-def _least_squares(time, signal, start: list[_Mode], constant: float | None,
-                   samples: _Samples | None = None):
-    """Refine the starting modes (and the offset from ``constant``, None: no offset term);
-    returns (modes as (b, w, c, s), offset, residual, :func:`refinement_stop`).
-
-    MINPACK's lmder (``scipy.optimize.leastsq``, the routine ``least_squares(method="lm",
-    x_scale="jac")`` calls, without that wrapper's per-evaluation copies and checks).
-    """
-    from scipy.optimize import leastsq  # (here: ~0.3 s to import, for single fits only)
-
-    offset = constant is not None
-    kinds, x0 = start_vector(start)
-    if offset:
-        x0 = np.append(x0, constant)
-    model = _Model(samples if samples is not None else _Samples(time), signal, kinds, offset)
-    with np.errstate(over="ignore", invalid="ignore"):
-        if not np.all(np.isfinite(model.residual(x0))):
-            raise ValueError("Residuals are not finite in the initial point.")
-        x, _, info, _, code = leastsq(model.residual, x0, Dfun=model.jacobian_rows,
-                                      full_output=True, col_deriv=True, ftol=TOLERANCE,
-                                      xtol=TOLERANCE, gtol=TOLERANCE, maxfev=MAX_EVALUATIONS)
-    modes = [tuple(float(v) for v in mode) for mode in _unpack(x, kinds)]
-    return modes, (float(x[-1]) if offset else 0.0), info["fvec"], refinement_stop(int(code))
-
 
 # ----------------------------------------------------------------------------- public
 
@@ -503,11 +201,11 @@ def fit_decay(time_s, alpha_deg, *, r2_threshold: float = PAPER_R2_THRESHOLD,
     prepared = prepare(time_s, alpha_deg, offset)
     if isinstance(prepared, FitResult):
         return prepared
-    samples = _Samples(prepared.time)
+    samples = Samples(prepared.time)
 
     def refine(guess):
         try:
-            return _least_squares(prepared.time, prepared.signal, guess, prepared.constant,
+            return least_squares(prepared.time, prepared.signal, guess, prepared.constant,
                                   samples)
         except (ValueError, np.linalg.LinAlgError):
             return None
@@ -547,12 +245,12 @@ def prepare(time_s, alpha_deg, offset: bool = False) -> Prepared | FitResult:
     local = time - t0
     duration = float(local[-1])
     resolution = DISTINCT_MODE_FRACTION * 2.0 * math.pi / duration
-    step, uniform = _uniform(local, unit)
+    step, uniform = uniform_grid(local, unit)
     try:
         poles, residues = pencil_poles(uniform, step)
     except np.linalg.LinAlgError as error:
         return _rejected(f"matrix pencil failed: {error}")
-    start = _modes_from_poles(poles, residues, duration)
+    start = modes_from_poles(poles, residues, duration)
     constant = None
     if offset:  # poles at s ~ 0 (a constant) start the offset term, not a mode
         steady = [m for m in start if m.omega == 0.0 and abs(m.b) < resolution]
@@ -595,11 +293,11 @@ def _checked_signal(time_s, alpha_deg) -> tuple[str, np.ndarray, np.ndarray]:
     return "", time, signal
 
 
-def _guesses(start: list[_Mode], resolution: float) -> list[list[_Mode]]:
+def _guesses(start: list[PencilMode], resolution: float) -> list[list[PencilMode]]:
     """[strongest, second] for each candidate second mode, then the strongest alone."""
     total_energy = sum(mode.energy for mode in start)
     seconds = [mode for mode in start[1:]
-               if _distinct(mode.b, mode.omega, start[0].b, start[0].omega, resolution)
+               if distinct(mode.b, mode.omega, start[0].b, start[0].omega, resolution)
                and mode.energy > ABSENT_MODE_ENERGY * total_energy][:SECOND_MODE_TRIES]
     return [[start[0], second] for second in seconds] + [start[:1]]
 
@@ -626,7 +324,7 @@ def choose(prepared: Prepared, refine):
         ss_res = float(residual @ residual)
         if not (math.isfinite(ss_res) and all(math.isfinite(v) for m in modes for v in m)):
             continue
-        if len(guess) == 2 and _degenerate(modes, duration, resolution):
+        if len(guess) == 2 and degenerate(modes, duration, resolution):
             continue
         if any(abs(mode[1]) >= prepared.nyquist_rad_s for mode in modes):
             continue  # an alias (at 2 pi x the sample rate: of omega = 0), not a mode
@@ -681,3 +379,16 @@ def _result(modes, constant, r2, ss_res, stop, *, scale, t0, duration, samples, 
         n_modes=len(reported), offset_deg=scale * constant,
         rmse_deg=scale * math.sqrt(ss_res / samples), refinement=stop,
     )
+
+
+
+#: The fit's public names, with the settings and steps of its two parts
+#: (:mod:`iadsim.analysis.fit_pencil`, :mod:`iadsim.analysis.fit_refinement`) re-exported.
+__all__ = [
+    "ABSENT_MODE_ENERGY", "DISTINCT_MODE_FRACTION", "MAX_EVALUATIONS", "MAX_GROWTH",
+    "MAX_PENCIL_COLUMNS", "MAX_PENCIL_POLES", "MIN_EXPONENT", "MIN_HALF_CYCLES", "MIN_SAMPLES",
+    "NOISE_PLATEAU_FACTOR", "PAPER_R2_THRESHOLD", "SECOND_MODE_TRIES", "SINGULAR_FLOOR",
+    "TOLERANCE", "UNIFORM_STEP_RTOL", "VISIBLE_DECAY_FACTOR", "FitResult", "Prepared",
+    "choose", "finish", "fit_decay", "is_oscillatory", "pencil_poles", "prepare",
+    "refinement_stop", "start_vector",
+]
