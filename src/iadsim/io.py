@@ -2,6 +2,11 @@
 
 A CSV starts with ``# iadsim-metadata: {json}`` comment lines (config, version, solver,
 status); readers that skip ``#`` lines (numpy, pandas ``comment="#"``) see a plain table.
+
+The envelope's growth rate (:class:`iadsim.analysis.growth.EnvelopeGrowth`, one row per
+two-cycle window), when given, goes into a NetCDF file on its own dimension
+``window_time_s`` (:data:`GROWTH_VARIABLES`), or beside a CSV file into ``NAME.growth.csv``
+(:func:`growth_csv_path`), one row per window with the same metadata line.
 """
 
 import csv
@@ -26,6 +31,25 @@ STATE_UNITS = {"u_m_s": "m/s", "w_m_s": "m/s", "q_rad_s": "rad/s", "q_iad_rad_s"
                "theta_rad": "rad", "theta_iad_rad": "rad", "altitude_m": "m", "downrange_m": "m"}
 SUFFIXES = (".csv", ".nc")
 
+#: The growth-rate series: name -> (EnvelopeGrowth attribute, units, long name), on the
+#: dimension (and CSV first column) ``window_time_s``, the window's centre.
+GROWTH_VARIABLES = {
+    "growth_rate_per_s": ("growth_rate_per_s", "1/s", "local growth rate sigma = d ln A / dt "
+                          "of the alpha envelope (> 0 grows; NaN: growth_reason)"),
+    "growth_per_cycle": ("growth_per_cycle", "1", "sigma 2 pi / omega: change of ln A over "
+                         "one period"),
+    "envelope_amplitude_deg": ("amplitude_deg", "deg", "envelope amplitude A of alpha at the "
+                               "window's centre"),
+    "envelope_omega_rad_s": ("omega_rad_s", "rad/s", "local angular frequency of alpha"),
+    "envelope_chirp_rad_s2": ("chirp_rad_s2", "rad/s^2", "rate of change of that frequency"),
+    "envelope_offset_deg": ("offset_deg", "deg", "fitted constant of the window"),
+    "growth_window_start_s": ("window_start_s", "s", "first zero crossing of the window"),
+    "growth_window_end_s": ("window_end_s", "s", "last zero crossing of the window (two "
+                            "cycles later)"),
+    "growth_fit_r2": ("r2", "1", "R^2 of the window's fit"),
+}
+GROWTH_REASON = "growth_reason"
+
 
 def trajectory_metadata(trajectory: Trajectory, config_toml: str = "") -> dict:
     return {
@@ -47,15 +71,50 @@ def _columns(trajectory: Trajectory) -> list[str]:
     return list(CSV_COLUMNS) + rest + states  # each series once (downrange_m is both)
 
 
-def trajectory_to_dataset(trajectory: Trajectory, config_toml: str = "") -> xr.Dataset:
-    """Every series on a ``time_s`` dimension, with units and long names as attributes."""
+def trajectory_to_dataset(trajectory: Trajectory, config_toml: str = "",
+                          growth=None) -> xr.Dataset:
+    """Every series on a ``time_s`` dimension, with units and long names as attributes;
+    with ``growth`` (an :class:`iadsim.analysis.growth.EnvelopeGrowth`, read by the
+    attribute names of :data:`GROWTH_VARIABLES`: files sit below the analysis), its windows
+    on a ``window_time_s`` dimension."""
     data = {}
     for name in _columns(trajectory)[1:]:
         units, long_name = DERIVED.get(name, (STATE_UNITS.get(name, ""), f"state {name}"))
         data[name] = ("time_s", np.asarray(trajectory[name]),
                       {"units": units, "long_name": long_name})
     coords = {"time_s": ("time_s", trajectory.time_s, {"units": "s", "long_name": "time"})}
-    return xr.Dataset(data, coords=coords, attrs=trajectory_metadata(trajectory, config_toml))
+    attrs = trajectory_metadata(trajectory, config_toml)
+    if growth is not None:
+        for name, (attribute, units, long_name) in GROWTH_VARIABLES.items():
+            data[name] = ("window_time_s", np.asarray(getattr(growth, attribute), dtype=float),
+                          {"units": units, "long_name": long_name})
+        data[GROWTH_REASON] = ("window_time_s", np.asarray(growth.reasons, dtype=str),
+                               {"long_name": "why the window was not fitted ('' when it was)"})
+        coords["window_time_s"] = ("window_time_s", growth.window_time_s,
+                                   {"units": "s", "long_name": "centre of the two-cycle "
+                                    "window of the growth rate"})
+        attrs["growth_record_reason"] = growth.record_reason
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+def growth_csv_path(path: Path | str) -> Path:
+    """``NAME.growth.csv`` beside a trajectory file ``NAME.csv``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.growth.csv")
+
+
+def _write_growth_csv(growth, path: Path, metadata: dict) -> Path:
+    columns = ["window_time_s", *GROWTH_VARIABLES, GROWTH_REASON]
+    series = [growth.window_time_s] + [getattr(growth, attribute)
+                                       for attribute, _, _ in GROWTH_VARIABLES.values()]
+    with path.open("w", newline="") as handle:
+        handle.write(METADATA_PREFIX + json.dumps(
+            {**metadata, "growth_record_reason": growth.record_reason}) + "\n")
+        writer = csv.writer(handle)
+        writer.writerow(columns)
+        for row, reason in enumerate(growth.reasons):
+            writer.writerow([repr(float(values[row])) for values in series] + [reason])
+    return path
 
 
 def check_output_suffix(path: Path) -> None:
@@ -63,14 +122,20 @@ def check_output_suffix(path: Path) -> None:
         raise InputError("output", f"end in {' or '.join(SUFFIXES)}", str(path))
 
 
-def write_trajectory(trajectory: Trajectory, path: Path | str, config_toml: str = "") -> Path:
-    """Write ``.csv`` or ``.nc`` by the file's suffix; parent folders are created."""
+def write_trajectory(trajectory: Trajectory, path: Path | str, config_toml: str = "",
+                     growth=None) -> Path:
+    """Write ``.csv`` or ``.nc`` by the file's suffix; parent folders are created.  With
+    ``growth``, its windows go into the NetCDF file or beside the CSV file
+    (:func:`growth_csv_path`)."""
     path = Path(path)
     check_output_suffix(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix == ".nc":
-        trajectory_to_dataset(trajectory, config_toml).to_netcdf(path)
+        trajectory_to_dataset(trajectory, config_toml, growth).to_netcdf(path)
         return path
+    if growth is not None:
+        _write_growth_csv(growth, growth_csv_path(path),
+                          trajectory_metadata(trajectory, config_toml))
     columns = _columns(trajectory)
     table = np.column_stack([np.asarray(trajectory[name]) for name in columns]) \
         if trajectory.time_s.size else np.empty((0, len(columns)))

@@ -7,6 +7,7 @@ from matplotlib import colors
 #: Regime names and the colours of the regime maps (Fig 7).
 REGIME_STYLE = {
     "stable": ("statically and dynamically stable", "#4c9a5b"),
+    "limit-cycle": ("limit cycle (settled oscillation)", "#7b5ea7"),
     "dynamically-unstable": ("statically stable, dynamically unstable", "#e0a030"),
     "divergent": ("divergent", "#b2413a"),
     "failed": ("not computed (solver failure)", "#9a9a9a"),

@@ -8,6 +8,7 @@ import pytest
 import xarray as xr
 
 from iadsim import io, presets, simulate
+from iadsim.analysis.growth import envelope_growth
 from iadsim.cli import main
 
 CONTRACT_COLUMNS = ["time_s", "alpha_deg", "alpha_iad_deg", "delta_theta_deg", "q_rate_deg_s",
@@ -37,6 +38,16 @@ def test_simulate_writes_the_csv_contract_and_a_summary(tmp_path, capsys):
                                atol=1e-12)
     assert table.attrs["termination"] == "duration"
     assert "kappa_hat = 3.0" in table.attrs["config_toml"]
+    # the envelope's growth rate, one row per two-cycle window, beside it
+    growth_file = tmp_path / "run.growth.csv"
+    assert f"-> {growth_file}" in summary and "7 of 7 two-cycle windows fitted" in summary
+    frame = __import__("pandas").read_csv(growth_file, comment="#", keep_default_na=False)
+    assert list(frame.columns) == ["window_time_s", *io.GROWTH_VARIABLES, io.GROWTH_REASON]
+    expected = envelope_growth(reference.time_s, reference["alpha_deg"])
+    np.testing.assert_allclose(frame["window_time_s"], expected.window_time_s, rtol=1e-12)
+    np.testing.assert_allclose(frame["growth_rate_per_s"], expected.growth_rate_per_s,
+                               rtol=1e-9)
+    assert list(frame["growth_reason"]) == [""] * 7
 
 
 def test_netcdf_output_has_units(tmp_path):
@@ -49,6 +60,13 @@ def test_netcdf_output_has_units(tmp_path):
     assert data.attrs["termination"] == "mach"
     assert data["mach"].values[-1] == pytest.approx(2.5, abs=1e-8)
     assert np.abs(data["delta_theta_deg"].values).max() < 1e-9  # locked hinge
+    # the growth rate on its own dimension: the locked pair's envelope, Mach 5 -> 2.5,
+    # grows at the frozen B plus the WKB -q'/(4q) (0.05 -> 0.03 1/s)
+    sigma = data["growth_rate_per_s"]
+    assert sigma.dims == ("window_time_s",) and sigma.attrs["units"] == "1/s"
+    assert data["envelope_amplitude_deg"].attrs["units"] == "deg"
+    assert np.all((sigma > 0.02) & (sigma < 0.06)) and sigma.size > 20
+    assert data.attrs["growth_record_reason"] == ""
     data.close()
 
 

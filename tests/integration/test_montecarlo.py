@@ -108,6 +108,30 @@ def test_dispersions_reach_the_simulation(mixed):
     assert np.all(dataset["max_abs_delta_theta_deg"] > 0)
 
 
+def test_runs_carry_the_envelope_growth_rate_and_no_limit_cycle(mixed):
+    """The sweep's growth-rate variables, per run: the 5 s runs (seven two-cycle windows,
+    fewer than the limit-cycle test's nine) grow or decay at the linearised pitch mode's
+    rate, and none is a limit cycle."""
+    _, dataset = mixed
+    units = {"growth_rate_at_stop_per_s": "1/s", "growth_rate_min_per_s": "1/s",
+             "growth_rate_max_per_s": "1/s", "limit_cycle_amplitude_deg": "deg",
+             "growth_windows": "1", "settled_growth_per_cycle": "1"}
+    for name, unit in units.items():
+        assert dataset[name].dims == ("run",) and dataset[name].attrs["units"] == unit
+        assert dataset[name].attrs["long_name"]
+    assert dataset["growth_reason"].dims == ("run",)
+    assert np.all(dataset["growth_windows"] == 7) and np.all(dataset["growth_reason"] == "")
+    at_stop = dataset["growth_rate_at_stop_per_s"].values
+    assert np.all(dataset["growth_rate_min_per_s"] <= at_stop)
+    assert np.all(at_stop <= dataset["growth_rate_max_per_s"])
+    # alpha_0 2-8 deg: the amplitude moves the rate a little (measured 5.3e-5 1/s at most)
+    np.testing.assert_allclose(at_stop, dataset["least_damped_decay_per_s"], rtol=0,
+                               atol=3e-4)
+    assert np.all(np.isnan(dataset["limit_cycle_amplitude_deg"]))
+    assert np.all(np.isnan(dataset["settled_growth_per_cycle"]))  # 7 < 9 windows
+    assert "limit-cycle" in {row["outcome"] for row in statistics.probabilities(dataset)}
+
+
 class ReversedRunner:
     """Runs the chunks in this process in the reverse order of their submission, as two
     workers finishing out of order would (the chunk function is the workers')."""

@@ -67,6 +67,25 @@ def test_dataset_has_named_dimensions_units_and_the_config(reference):
     xr.testing.assert_identical(sweep_dataset.read(path), dataset)
 
 
+def test_growth_variables_are_nan_with_their_reason_where_there_is_no_window(reference):
+    """1 s of the pitch motion holds three zero crossings: no two-cycle window, so no
+    growth rate and no limit cycle -- NaN, each case saying why."""
+    _, dataset, _ = reference
+    for name, unit in (("growth_rate_at_stop_per_s", "1/s"), ("growth_rate_min_per_s", "1/s"),
+                       ("growth_rate_max_per_s", "1/s"), ("limit_cycle_amplitude_deg", "deg"),
+                       ("settled_growth_per_cycle", "1"), ("growth_windows", "1")):
+        assert dataset[name].dims == (KAPPA, ETA) and dataset[name].attrs["units"] == unit
+    for name in ("growth_rate_at_stop_per_s", "growth_rate_min_per_s",
+                 "growth_rate_max_per_s", "limit_cycle_amplitude_deg",
+                 "settled_growth_per_cycle"):
+        assert np.all(np.isnan(dataset[name])), name
+    assert np.all(dataset["growth_windows"] == 0)
+    reasons = set(dataset["growth_reason"].values.ravel())
+    assert reasons and all(r.endswith("zero crossings: a two-cycle window needs 5")
+                           for r in reasons)
+    assert not np.any(dataset["regime"] == "limit-cycle")
+
+
 def test_interrupted_then_resumed_equals_uninterrupted(tmp_path, reference):
     _, uninterrupted, _ = reference
     spec = small_spec()

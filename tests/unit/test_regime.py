@@ -5,11 +5,13 @@ import math
 import numpy as np
 import pytest
 
+from iadsim.analysis.oscillation import oscillation_peaks, zero_crossings
 from iadsim.analysis.regime import (
+    APPROACH_FACTOR,
+    REGIMES,
+    SETTLED_GROWTH_PER_CYCLE,
     amplitude_windows,
     classify_regime,
-    oscillation_peaks,
-    zero_crossings,
 )
 from iadsim.errors import InputError
 
@@ -127,4 +129,78 @@ def test_bad_records_are_refused_with_the_field(time, alpha, field):
 def test_as_dict_is_complete():
     data = classify_regime(TIME, damped(-0.1), "mach").as_dict()
     assert {"regime", "start_amplitude_deg", "end_amplitude_deg", "crossed_zero",
-            "termination", "explanation"} <= set(data)
+            "termination", "explanation", "limit_cycle_amplitude_deg",
+            "settled_growth_per_cycle"} <= set(data)
+    assert data["limit_cycle_amplitude_deg"] is None  # NaN: not a limit cycle
+
+
+# ----------------------------------------------------------------------------- limit cycle
+
+LONG = np.arange(12001) / 200.0  # 60 s: the limit-cycle rule needs ten settled cycles
+
+
+def hopf(start_deg, settled_deg, rate_per_s, time=LONG):
+    """The envelope of the Hopf normal form dA/dt = r A (1 - A^2 / A*^2) from A0, on a
+    sinusoid: the first-order averaged motion of a limit cycle."""
+    ratio = (settled_deg / start_deg) ** 2 - 1.0
+    amplitude = settled_deg / np.sqrt(1.0 + ratio * np.exp(-2.0 * rate_per_s * time))
+    return amplitude * np.sin(OMEGA * time)
+
+
+@pytest.mark.parametrize("start_deg", [1.0, 20.0])
+def test_an_envelope_settling_on_a_finite_amplitude_is_a_limit_cycle(start_deg):
+    """Approached from below (grows to it) or from above (decays onto it)."""
+    result = classify_regime(LONG, hopf(start_deg, 8.0, 0.2), "duration")
+    assert result.regime == "limit-cycle", result.explanation
+    # the sampled peaks, parabola-refined, at the settled envelope 8 (1 - 5e-9 left)
+    assert result.limit_cycle_amplitude_deg == pytest.approx(8.0, rel=1e-5)
+    assert result.settled_growth_per_cycle < 1e-6
+    assert "limit cycle at 8 deg" in result.explanation
+
+
+def test_a_neutral_oscillation_never_approached_anything():
+    result = classify_regime(LONG, damped(0.0, time=LONG), "duration")
+    assert result.settled_growth_per_cycle < 1e-12  # settled, exactly
+    assert result.regime != "limit-cycle"  # (the amplitude measure's, as before)
+    assert math.isnan(result.limit_cycle_amplitude_deg)
+    assert "never moved" in settled_why(LONG, damped(0.0, time=LONG))
+
+
+def settled_why(time, alpha):
+    from iadsim.analysis.growth import envelope_growth
+    from iadsim.analysis.regime import settled_envelope
+
+    return settled_envelope(time, alpha, envelope_growth(time, alpha))[2]
+
+
+@pytest.mark.parametrize(("peak_s", "rate_per_s", "why"), [
+    (50.0, 0.1, "not settled"),  # sigma leaves the settled band within a few cycles
+    (50.0, 0.02, "changing sign"),  # slow enough to stay in it: sigma reverses inside it
+])
+def test_a_transient_peak_of_a_decelerating_flight_is_not_a_limit_cycle(peak_s, rate_per_s,
+                                                                        why):
+    """The envelope rises 1.6-fold or more, peaks at t = 50 s and falls, sigma =
+    rate (1 - t / 50 s), and the run stops at 55 s."""
+    time = LONG[:11001]
+    log_envelope = rate_per_s * (time - 0.5 * time**2 / peak_s)
+    alpha = 2.0 * np.exp(log_envelope) * np.sin(OMEGA * time)
+    result = classify_regime(time, alpha, "mach")
+    assert result.regime == "dynamically-unstable"
+    assert math.isnan(result.limit_cycle_amplitude_deg)
+    assert why in settled_why(time, alpha)
+    if why == "changing sign":
+        assert result.settled_growth_per_cycle < SETTLED_GROWTH_PER_CYCLE
+
+
+def test_a_limit_cycle_stopped_on_the_angle_limit_is_not_one():
+    alpha = hopf(1.0, 8.0, 0.2)
+    result = classify_regime(LONG, alpha, "alpha")
+    assert result.regime == "dynamically-unstable" and math.isnan(
+        result.limit_cycle_amplitude_deg)
+
+
+def test_approach_factor_separates_settling_from_starting_settled():
+    # moved 1.2-fold only: below the factor, not a limit cycle
+    result = classify_regime(LONG, hopf(8.0 / 1.2, 8.0, 0.2), "duration")
+    assert APPROACH_FACTOR > 1.2 and result.regime == "dynamically-unstable"
+    assert "limit-cycle" in REGIMES

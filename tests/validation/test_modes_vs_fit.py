@@ -10,6 +10,7 @@ import pytest
 
 from iadsim import config, nondim, presets, simulate
 from iadsim.analysis.fit import fit_decay, is_oscillatory
+from iadsim.analysis.growth import envelope_growth
 from iadsim.analysis.modes import (
     B_ABSOLUTE_TOLERANCE_PER_S,
     B_RELATIVE_TOLERANCE,
@@ -225,6 +226,34 @@ def test_frozen_envelope_predicts_the_amplitude(free_flight):
                                       trajectory["dynamic_pressure_pa"])) ** 0.25
     alone = (np.interp(end[-1], times, decay_only) / np.interp(start[0], times, decay_only))
     assert abs(alone / simulated - 1.0) > 0.2
+
+
+def test_local_growth_rate_is_the_frozen_decay_plus_the_wkb_term(free_flight):
+    """sigma(t) = d ln A / dt of the simulated envelope against the frozen pitch mode's
+    Re lambda(t) plus the slowly-varying-amplitude term of (q0 / q)^(1/4), -q'/(4q).
+
+    Measured over all 25-27 windows of each flight (1 deg start): stiff hinge, neutral
+    C_mQ, 7.3e-4 relative (2.2e-5 1/s); stiff, stable C_mQ, 1.5e-3 (1.9e-4 1/s); kappa_hat
+    3, 3.5 % (8.7e-3 1/s: the flexible pair's mode shape changes with q as well, as for
+    the envelope above).  The frozen Re lambda alone misses sigma by 36-39 % (stiff,
+    neutral) and 8-10 % (stiff, stable).
+    """
+    (kappa_hat, _, _), trajectory, points = free_flight
+    growth = envelope_growth(trajectory.time_s, trajectory["alpha_deg"])
+    assert growth.unfitted_count == 0
+    frozen_time = np.array([p.time_s for p in points])
+    decay = np.array([p.pitch_mode().decay_per_s for p in points])
+    q = np.interp(frozen_time, trajectory.time_s, trajectory["dynamic_pressure_pa"])
+    predicted = decay - 0.25 * np.gradient(np.log(q), frozen_time)
+    chosen = [int(np.argmin(np.abs(growth.window_time_s - t))) for t in (2.0, 6.0, 10.0, 15.0)]
+    centre = growth.window_time_s[chosen]
+    sigma = growth.growth_rate_per_s[chosen]
+    expected = np.interp(centre, frozen_time, predicted)
+    tolerance = 3e-3 if kappa_hat >= 1000 else 0.05
+    np.testing.assert_allclose(sigma, expected, rtol=tolerance)
+    if kappa_hat >= 1000:  # the WKB term is what makes them agree
+        alone = np.interp(centre, frozen_time, decay)
+        assert np.all(np.abs(sigma / alone - 1.0) > 0.05)
 
 
 def test_fit_of_a_free_flight_does_not_match_one_frozen_eigenvalue():

@@ -30,7 +30,7 @@ from scipy import special
 
 from iadsim import checks
 from iadsim.aero.derivatives import about_attachment
-from iadsim.analysis.regime import oscillation_peaks
+from iadsim.analysis.oscillation import oscillation_peaks
 from iadsim.errors import InputError
 from iadsim.vehicle import Vehicle
 

@@ -13,7 +13,7 @@ from iadsim import io
 from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.analysis.fit import PAPER_R2_THRESHOLD, fit_decay
 from iadsim.analysis.modes import frozen_modes_along, linear_modes
-from iadsim.analysis.regime import classify_regime
+from iadsim.analysis.regime import SETTLED_GROWTH_PER_CYCLE, classify_regime
 from iadsim.cli.common import add_run_arguments, run_config_from_args
 from iadsim.errors import InputError
 from iadsim.simulate import simulate
@@ -54,8 +54,9 @@ def register(commands) -> None:
 
     regime = commands.add_parser(
         "regime", help="free-flight stability regime of a trajectory",
-        description="Classify a run as divergent, stable or dynamically-unstable from the "
-                    "amplitude of alpha over its first and last cycle (docs/analysis.md).")
+        description="Classify a run as divergent, stable, limit-cycle or dynamically-unstable "
+                    "from the amplitude of alpha over its first and last cycle and the "
+                    "envelope's growth rate over its last ten cycles (docs/analysis.md).")
     regime.add_argument("trajectory", type=Path, help="trajectory file (.csv or .nc)")
     regime.add_argument("--termination", choices=COMPLETED,
                         help="stop reason, when the file does not record it")
@@ -170,6 +171,10 @@ def run_regime(args) -> int:
           f"{result.start_window_s[0]:.3f}..{result.start_window_s[1]:.3f} s, end amplitude "
           f"{result.end_amplitude_deg:.4g} deg over t = {result.end_window_s[0]:.3f}.."
           f"{result.end_window_s[1]:.3f} s, {result.zero_crossings} zero crossings")
+    if math.isfinite(result.settled_growth_per_cycle):
+        print(f"  envelope over the last ten cycles: |sigma| T up to "
+              f"{result.settled_growth_per_cycle:.3g} per cycle (settled at <= "
+              f"{SETTLED_GROWTH_PER_CYCLE:g})")
     print(f"  {result.explanation}")
     return 0
 

@@ -1,8 +1,12 @@
-"""``iadsim simulate``: one case, written to CSV or NetCDF, with a one-line summary."""
+"""``iadsim simulate``: one case, written to CSV or NetCDF with the envelope's growth rate
+(in the NetCDF file, or ``NAME.growth.csv`` beside the CSV), and a one-line summary."""
 
 from pathlib import Path
 
+import numpy as np
+
 from iadsim import config, io
+from iadsim.analysis.growth import envelope_growth
 from iadsim.cli.common import add_run_arguments, run_config_from_args
 from iadsim.errors import InputError
 from iadsim.simulate import simulate
@@ -15,7 +19,8 @@ def register(commands) -> None:
     parser.add_argument("--from", dest="from_output", type=Path, metavar="OUTPUT",
                         help="rerun the case recorded in an iadsim .csv/.nc output file")
     parser.add_argument("-o", "--output", type=Path, required=True,
-                        help="output file: .csv (one row per time) or .nc (NetCDF)")
+                        help="output file: .csv (one row per time; the growth rate per "
+                        "two-cycle window in NAME.growth.csv beside it) or .nc (NetCDF, both)")
     parser.set_defaults(handler=run)
 
 
@@ -29,7 +34,26 @@ def run(args) -> int:
         run_config = run_config_from_args(args)
     trajectory = simulate(run_config.vehicle, run_config.environment, run_config.case,
                           run_config.solver)
-    path = io.write_trajectory(trajectory, args.output, run_config.to_toml())
+    growth = envelope_growth(trajectory.time_s, trajectory["alpha_deg"]) \
+        if trajectory.time_s.size >= 3 else None
+    path = io.write_trajectory(trajectory, args.output, run_config.to_toml(), growth)
     print(f"{trajectory.summary()}  [kappa_hat {run_config.kappa_hat:.4g}, eta_hat "
           f"{run_config.eta_hat:.4g}] -> {path}")
+    if growth is not None:
+        print(f"  {_growth_line(growth)}"
+              + (f" -> {io.growth_csv_path(path)}" if path.suffix == ".csv" else ""))
     return 0 if trajectory.ok else 1
+
+
+def _growth_line(growth) -> str:
+    """The envelope's growth rate in one line."""
+    if not growth.reasons:
+        return f"envelope growth rate: no window ({growth.record_reason})"
+    count = len(growth.reasons)
+    line = (f"envelope growth rate: {count - growth.unfitted_count} of {count} two-cycle "
+            f"windows fitted")
+    if growth.stop_reason:
+        return f"{line}; last window: {growth.stop_reason}"
+    return (f"{line}; sigma {growth.at_stop_per_s:+.4g} 1/s at t = "
+            f"{growth.window_time_s[-1]:.2f} s (range {growth.extreme(np.min):+.4g} .. "
+            f"{growth.extreme(np.max):+.4g})")

@@ -34,6 +34,8 @@ TOOLTIP = (
     ("R^2", "r2", ".6f"),
     ("accepted", "fit_accepted", None),
     ("regime", "regime", None),
+    ("limit cycle [deg]", "limit_cycle_amplitude_deg", ".4g"),
+    ("sigma at the stop [1/s]", "growth_rate_at_stop_per_s", ".4g"),
     ("termination", "termination", None),
     ("solver status", "status", None),
 )

@@ -44,6 +44,7 @@ import numpy as np
 import tomli_w
 
 from iadsim import checks, config, paths
+from iadsim.analysis.regime import REGIMES
 from iadsim.backends import BackendOptions
 from iadsim.errors import InputError
 from iadsim.montecarlo import distributions, sampling
@@ -57,7 +58,7 @@ MONTECARLO_KEYS = ("seed", "sampler", "n", "dispersion", "correlation", "solver"
 STOP_KEYS = ("regime", "half_width", "batch")
 CORRELATION_KEYS = ("paths", "rank")
 #: Outcomes a stop rule may watch: the regimes and a failed run.
-OUTCOMES = ("stable", "dynamically-unstable", "divergent", "failed")
+OUTCOMES = REGIMES + ("failed",)
 DEFAULT_CHUNK_SIZE = 64
 
 

@@ -8,7 +8,8 @@ import numpy as np
 
 from iadsim import io, presets, validation
 from iadsim.analysis import rigid_body
-from iadsim.analysis.regime import classify_regime, oscillation_peaks
+from iadsim.analysis.oscillation import oscillation_peaks
+from iadsim.analysis.regime import classify_regime
 from iadsim.presets.paper_geometry import TABLE2_FITS, table2_comparison, table2_fit_summary
 from iadsim.reproduce import figures
 from iadsim.reproduce.report import Section

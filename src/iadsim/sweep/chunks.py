@@ -10,7 +10,8 @@ function the workers run), and the linear-only map.  Imports JAX (the backend).
    compiled batched solve of exactly ``chunk_size`` cases (the last chunk of a solver is
    padded by repeating its last case), then (``spec.fit``) the eq-28 fits of the chunk's
    cases (one call of :func:`iadsim.analysis.fast_fit.fit_many`), and per case the motion
-   summary (peak |alpha|, |alpha| over the last second, peak |Delta theta|), the regime,
+   summary (peak |alpha|, |alpha| over the last second, peak |Delta theta|), the envelope's
+   growth rate (:func:`iadsim.analysis.growth.envelope_growth`), the regime,
    the least-damped linearised mode at the initial condition and the mode matching the
    fitted frequency.  A case's numbers depend only on the spec
    and its chunk, never on the runner or on which chunks ran before: an interrupted and
@@ -29,6 +30,7 @@ import numpy as np
 from iadsim.analysis import modes as modes_module
 from iadsim.analysis.fast_fit import compile_kernels as load_fit_kernels
 from iadsim.analysis.fast_fit import fit_many
+from iadsim.analysis.growth import envelope_growth
 from iadsim.analysis.modes import linear_modes, matching_mode
 from iadsim.analysis.regime import classify_regime
 from iadsim.backends import jax_backend as jb
@@ -134,10 +136,14 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
         out["fit_reason"][row] = fit.reason
         out["fit_refinement"][row] = fit.refinement
     if time_s.size >= 3:
-        regime = classify_regime(time_s, alpha_deg, termination)
+        growth = envelope_growth(time_s, alpha_deg)
+        _growth_summary(growth, out, row)
+        regime = classify_regime(time_s, alpha_deg, termination, growth)
         out["regime"][row] = regime.regime
         out["start_amplitude_deg"][row] = regime.start_amplitude_deg
         out["end_amplitude_deg"][row] = regime.end_amplitude_deg
+        out["limit_cycle_amplitude_deg"][row] = regime.limit_cycle_amplitude_deg
+        out["settled_growth_per_cycle"][row] = regime.settled_growth_per_cycle
     modes = linear_modes(group.vehicle_at(position), group.environment, group.case)
     oscillating = [m for m in modes if m.oscillatory]
     if oscillating:
@@ -159,6 +165,15 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
         out["linear_decay_per_s"][row] = mode.decay_per_s
         out["linear_omega_rad_s"][row] = mode.omega_rad_s
         out["linear_mode_kind"][row] = mode.kind
+
+
+def _growth_summary(growth, out, row) -> None:
+    """The envelope's growth rate at the stop, its range and why it is missing."""
+    out["growth_rate_at_stop_per_s"][row] = growth.at_stop_per_s
+    out["growth_rate_min_per_s"][row] = growth.extreme(np.min)
+    out["growth_rate_max_per_s"][row] = growth.extreme(np.max)
+    out["growth_windows"][row] = int(np.count_nonzero(growth.fitted))
+    out["growth_reason"][row] = growth.stop_reason
 
 
 #: Span at the end of a run over which ``final_amplitude_deg`` is taken [s].

@@ -43,10 +43,22 @@ RESULTS = {
                                  "of the linearisation at the initial condition"),
     "least_damped_omega_rad_s": ("f", "rad/s", "|Im(lambda)| of that least-damped mode"),
     "least_damped_mode_kind": ("s", None, "kind of that least-damped mode"),
-    "regime": ("s", None, "stability regime: divergent, stable or dynamically-unstable "
-               "(docs/analysis.md amplitude measure)"),
+    "regime": ("s", None, "stability regime: divergent, stable, limit-cycle or "
+               "dynamically-unstable (docs/analysis.md section 3)"),
     "start_amplitude_deg": ("f", "deg", "oscillation amplitude at the start (regime measure)"),
     "end_amplitude_deg": ("f", "deg", "oscillation amplitude at the end (regime measure)"),
+    "limit_cycle_amplitude_deg": ("f", "deg", "mean |alpha| of the extrema over the settled "
+                                  "last ten cycles of a limit-cycle run (NaN for any other "
+                                  "regime)"),
+    "settled_growth_per_cycle": ("f", "1", "largest |sigma| 2 pi / omega over the last nine "
+                                 "growth windows (the limit-cycle test; settled at <= 1e-3)"),
+    "growth_rate_at_stop_per_s": ("f", "1/s", "local growth rate sigma = d ln A / dt of the "
+                                  "alpha envelope in the last two-cycle window (> 0 grows; "
+                                  "NaN: growth_reason)"),
+    "growth_rate_min_per_s": ("f", "1/s", "smallest sigma over the fitted two-cycle windows"),
+    "growth_rate_max_per_s": ("f", "1/s", "largest sigma over the fitted two-cycle windows"),
+    "growth_windows": ("i", "1", "two-cycle windows fitted for sigma (of one per cycle)"),
+    "growth_reason": ("s", None, "why growth_rate_at_stop_per_s is NaN ('' when it is not)"),
     "final_time_s": ("f", "s", "time the run stopped"),
     "final_mach": ("f", "1", "Mach number where the run stopped"),
     "final_alpha_deg": ("f", "deg", "aeroshell angle of attack where the run stopped"),
