@@ -73,8 +73,9 @@ SETTLED_WINDOWS = 9
 #: Largest |sigma| 2 pi / omega (change of ln A per cycle) of a settled envelope: 1e-3, so
 #: the amplitude moves by at most 1 % over the ten settled cycles.  The estimator resolves
 #: far less (1e-15 on an exact damped sinusoid; 6e-8 per cycle on the 8-degree limit cycle
-#: of docs/analysis.md), and the paper's vehicle moves far more: its locked pair at
-#: constant velocity, the slowest of its linear motions, grows 0.019 per cycle.
+#: of docs/analysis.md), and the paper's vehicle mostly moves far more (its locked pair at
+#: constant velocity, neutral C_mQ, grows 0.019 per cycle); a linear motion slower than
+#: this (near a stability boundary) is told from a limit cycle by APPROACH_FACTOR.
 SETTLED_GROWTH_PER_CYCLE = 1e-3
 
 #: Factor (either way) between the first fitted window's amplitude and the settled one
