@@ -63,7 +63,7 @@ WINDOW_STEP_HALF_CYCLES = 2
 #: A window whose largest |alpha| is below this fraction of the record's largest |alpha| is
 #: not fitted: at the paper's tolerances (rtol 1e-8, atol 1e-10) the integration error is
 #: ~1e-9 of the motion, and a run decayed 1e6-fold is no longer an envelope to read a rate
-#: from (the stable constant-velocity run decays to 1e-10 of its start).
+#: from (Fig 6's near-critically damped cells decay 1e-11-fold in their 5 s).
 AMPLITUDE_FLOOR = 1e-6
 
 #: A fitted window counts when its R^2 (about the window's mean) is above this: the fitted
@@ -74,8 +74,8 @@ MIN_R2 = 0.99
 #: crossings (four half-periods over the window) either way.
 FREQUENCY_FACTOR = 1.5
 
-#: Levenberg-Marquardt iterations per window, at most (a start from the crossings converges
-#: in 4-8 on the paper's runs).
+#: Levenberg-Marquardt iterations per window, at most (from the crossings' start the windows
+#: tested converged in 3-5: a 20-s free flight, the 160-s limit cycle, the chirps of the tests).
 MAX_ITERATIONS = 60
 
 #: Convergence: the step changes the model by at most this fraction of the window's
@@ -248,7 +248,7 @@ def _crossing_times(time, alpha, crossings) -> np.ndarray:
 def _judge(params, r2: float, omega0: float, converged: bool) -> str:
     """"" for a window whose fit counts, else why it does not."""
     if not np.all(np.isfinite(params)):
-        return "the fit left finite numbers"
+        return "the fit did not stay finite"
     if not converged:
         return f"the fit did not converge in {MAX_ITERATIONS} iterations"
     if not r2 > MIN_R2:
