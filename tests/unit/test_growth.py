@@ -76,7 +76,7 @@ def test_a_steady_distorted_oscillation_reads_zero():
     """A periodic swing with a quadrature third harmonic (what a rate-dependent damping
     makes of a limit cycle) has a constant envelope: the third harmonic is part of the model,
     so it does not leak into sigma (a pure-sinusoid fit read -6e-4 1/s off the 8-degree
-    limit cycle of tests/validation/test_limit_cycle.py)."""
+    limit cycle of tests/validation/test_limit_cycle_regime.py)."""
     omega = 11.2
     alpha = 8.0 * np.sin(omega * TIME) + 0.03 * np.cos(3 * omega * TIME) \
         + 0.002 * np.sin(5 * omega * TIME)
