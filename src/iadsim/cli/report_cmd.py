@@ -80,5 +80,6 @@ def _limit_cycle_maps(dataset, kappa, eta, grid, output: Path) -> list[Path]:
                                                     grid("limit_cycle_amplitude_deg"))
     if not panels:
         return []
+    missing = {"simulated (limit-cycle regime)": "another regime (or failed)"}
     return [design_figures.save_amplitude_maps(output / "limit-cycle.png", panels,
-                                               dataset.attrs.get("title", ""))]
+                                               dataset.attrs.get("title", ""), missing)]

@@ -84,10 +84,11 @@ def save_figure(path, boundaries, dataset=None, title: str = ""):
     return path
 
 
-def plot_amplitude(ax, kappa_hat, eta_hat, amplitude_deg, title: str = ""):
+def plot_amplitude(ax, kappa_hat, eta_hat, amplitude_deg, title: str = "", limits=None,
+                   missing: str = "no oscillation / no data"):
     """A map of settled limit-cycle amplitudes [deg] (eta_hat rows x kappa_hat columns):
     0 (the trim is stable: the motion decays) in white, +inf (grows beyond the scan) in
-    black, NaN (no oscillation, or no data) in grey."""
+    black, NaN (``missing``) in grey; ``limits``: (vmin, vmax) of the colour scale."""
     values = np.asarray(amplitude_deg, dtype=float)
     shown = np.where(np.isfinite(values) & (values > 0.0), values, np.nan)
     ax.set_facecolor("0.8")
@@ -95,12 +96,14 @@ def plot_amplitude(ax, kappa_hat, eta_hat, amplitude_deg, title: str = ""):
                   vmin=0.0, vmax=10.0, shading="nearest")
     ax.pcolormesh(kappa_hat, eta_hat, np.where(np.isposinf(values), 1.0, np.nan),
                   cmap="Greys", vmin=0.0, vmax=1.0, shading="nearest")
-    mesh = ax.pcolormesh(kappa_hat, eta_hat, shown, cmap="viridis", shading="nearest")
+    vmin, vmax = limits if limits is not None else (None, None)
+    mesh = ax.pcolormesh(kappa_hat, eta_hat, shown, cmap="viridis", shading="nearest",
+                         vmin=vmin, vmax=vmax)
     ax.figure.colorbar(mesh, ax=ax, label="limit-cycle amplitude [deg]")
     handles = [Patch(facecolor=colour, edgecolor="0.5", label=label) for colour, label, shown
                in (("0.97", "decays (stable trim)", (values == 0.0).any()),
                    ("black", "grows beyond the scan", np.isposinf(values).any()),
-                   ("0.8", "no oscillation / no data", np.isnan(values).any())) if shown]
+                   ("0.8", missing, np.isnan(values).any())) if shown]
     if handles:
         ax.legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.9)
     ax.set_xscale("log")
@@ -112,12 +115,17 @@ def plot_amplitude(ax, kappa_hat, eta_hat, amplitude_deg, title: str = ""):
     return ax
 
 
-def save_amplitude_maps(path, panels: dict, suptitle: str = ""):
-    """Write one amplitude map per entry {title: (kappa_hat, eta_hat, amplitude_deg)}."""
+def save_amplitude_maps(path, panels: dict, suptitle: str = "", missing: dict | None = None):
+    """Write one amplitude map per entry {title: (kappa_hat, eta_hat, amplitude_deg)}, on
+    one colour scale; ``missing`` {title: what a NaN cell means there}."""
     figure = Figure(figsize=(6.0 * len(panels), 4.8))
     FigureCanvasAgg(figure)
+    shown = np.concatenate([np.ravel(v) for _, _, v in panels.values()])
+    shown = shown[np.isfinite(shown) & (shown > 0.0)]
+    limits = (float(shown.min()), float(shown.max())) if shown.size else None
     for i, (title, (k, e, values)) in enumerate(panels.items()):
-        plot_amplitude(figure.add_subplot(1, len(panels), i + 1), k, e, values, title)
+        plot_amplitude(figure.add_subplot(1, len(panels), i + 1), k, e, values, title,
+                       limits, (missing or {}).get(title, "no oscillation / no data"))
     if suptitle:
         figure.suptitle(suptitle, fontsize=9)
     figure.tight_layout()
