@@ -1,0 +1,8 @@
+"""Parameter identification from measured motion (``iadsim identify``): output-error
+maximum likelihood with sensitivities through the integrator.  See docs/identify.md.
+"""
+
+from iadsim.identify.records import OUTPUT_COLUMNS, Record
+from iadsim.identify.result import Estimate, FittedRecord, IdentificationResult
+
+__all__ = ["OUTPUT_COLUMNS", "Estimate", "FittedRecord", "IdentificationResult", "Record"]
