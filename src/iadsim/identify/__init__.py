@@ -2,7 +2,9 @@
 maximum likelihood with sensitivities through the integrator.  See docs/identify.md.
 """
 
+from iadsim.identify.estimate import fit
 from iadsim.identify.records import OUTPUT_COLUMNS, Record
 from iadsim.identify.result import Estimate, FittedRecord, IdentificationResult
 
-__all__ = ["OUTPUT_COLUMNS", "Estimate", "FittedRecord", "IdentificationResult", "Record"]
+__all__ = ["OUTPUT_COLUMNS", "Estimate", "FittedRecord", "IdentificationResult", "Record",
+           "fit"]
