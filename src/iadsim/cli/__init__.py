@@ -18,6 +18,7 @@ from iadsim.cli import (
     aero_cmd,
     analysis_cmd,
     design_cmd,
+    identify_cmd,
     montecarlo_cmd,
     presets_cmd,
     report_cmd,
@@ -30,7 +31,7 @@ from iadsim.errors import IadsimError
 
 #: Sub-command modules, in the order ``iadsim --help`` lists them.
 COMMAND_MODULES = (simulate_cmd, presets_cmd, aero_cmd, analysis_cmd, sweep_cmd, montecarlo_cmd,
-                   rerun_cmd, reproduce_cmd, design_cmd, report_cmd)
+                   rerun_cmd, reproduce_cmd, design_cmd, identify_cmd, report_cmd)
 
 
 class _Parser(argparse.ArgumentParser):
