@@ -3,8 +3,14 @@ maximum likelihood with sensitivities through the integrator.  See docs/identify
 """
 
 from iadsim.identify.estimate import fit
-from iadsim.identify.records import OUTPUT_COLUMNS, Record
+from iadsim.identify.records import (
+    OUTPUT_COLUMNS,
+    Record,
+    read_record,
+    record_from_trajectory,
+    synthetic_record,
+)
 from iadsim.identify.result import Estimate, FittedRecord, IdentificationResult
 
 __all__ = ["OUTPUT_COLUMNS", "Estimate", "FittedRecord", "IdentificationResult", "Record",
-           "fit"]
+           "fit", "read_record", "record_from_trajectory", "synthetic_record"]

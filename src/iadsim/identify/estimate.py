@@ -32,7 +32,7 @@ POSITIVE_SUFFIXES = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_ra
                      "mass_kg", "inertia_kg_m2", "reference_area_m2", "reference_length_m",
                      "roll_inertia_kg_m2")
 #: Largest number of residual evaluations of one least-squares run.
-MAX_EVALUATIONS = 60
+MAX_EVALUATIONS = 40
 #: Spread of the extra starts: each parameter times exp(N(0, START_SPREAD)).
 START_SPREAD = 0.5
 

@@ -79,6 +79,11 @@ def _register(eom) -> None:
     register_pytrees(eom)
 
 
+#: Directions and samples are padded to multiples of these (zero directions, the last time
+#: repeated), so that fits of a few parameters and records of similar length share one
+#: compiled program.
+DIRECTION_BUCKET = 4
+SAMPLE_BUCKET = 1024
 #: Most steps of one integration (a stiff hinge, kappa_hat 1e3, needs ~1e4 over 5 s).
 MAX_STEPS = 1_000_000
 
@@ -148,15 +153,21 @@ def simulate_with_sensitivities(eom, y0, tree, tangents, times, solver):
     import jax.numpy as jnp
 
     n = len(tangents)
+    width = DIRECTION_BUCKET * max(1, -(-n // DIRECTION_BUCKET))  # zero directions pad n
+    samples = len(times)
+    length = SAMPLE_BUCKET * max(1, -(-samples // SAMPLE_BUCKET))  # the last time repeated
     leaves = jax.tree_util.tree_leaves(eom)
     stacked = jax.tree_util.tree_unflatten(tree, [
-        jnp.asarray(np.stack([t[0][k] for t in tangents])) if n else
-        jnp.zeros((0,) + np.shape(leaves[k])) for k in range(tree.num_leaves)])
-    s0 = np.array([t[1] for t in tangents], dtype=float).reshape(n, 8)
+        jnp.asarray(np.stack([t[0][k] for t in tangents]
+                             + [np.zeros(np.shape(leaves[k]))] * (width - n)))
+        for k in range(tree.num_leaves)])
+    s0 = np.zeros((width, 8))
+    s0[:n] = np.array([t[1] for t in tangents], dtype=float).reshape(n, 8)
+    padded = np.concatenate([np.asarray(times, dtype=float),
+                             np.full(length - samples, float(times[-1]))])
     value, d_value, ok, steps = _program()(eom, stacked, jnp.asarray(y0), jnp.asarray(s0),
-                                          jnp.asarray(times, dtype=float), solver.rtol,
-                                          solver.atol)
-    value, d_value = np.asarray(value), np.asarray(d_value)
+                                          jnp.asarray(padded), solver.rtol, solver.atol)
+    value, d_value = np.asarray(value)[:samples], np.asarray(d_value)[:samples, :n]
     if not bool(ok) or not (np.all(np.isfinite(value)) and np.all(np.isfinite(d_value))):
         raise IntegrationError(f"the integration over the record failed after "
                                f"{int(steps)} steps")

@@ -9,6 +9,9 @@ covariance of the estimates its inverse.  A parameter is **not identifiable** wh
   :data:`CONDITION_LIMIT`, and the parameter carries at least :data:`NULL_SHARE` of the
   weakest direction;
 - it correlates with another beyond :data:`CORRELATION_LIMIT`;
+- its 95 % interval reaches a physical bound (kappa_hat, eta_hat, a mass... >= 0): the
+  data do not bound it away from it (the profile would be searched towards an unbounded
+  side, where a stiff hinge makes every trial integration costly);
 - its profile-likelihood interval does not close inside the bounds.
 
 Such a parameter gets no standard error and no interval (NaN), never a small one.  The
@@ -136,9 +139,13 @@ def assess(problem, names, start, x_hat, jacobian, lower, upper, profile: str):
     estimates = []
     for i, (path, shot) in enumerate(names):
         interval, used_profile = (x_hat[i] - 1.96 * sigma[i], x_hat[i] + 1.96 * sigma[i]), False
+        if not reasons[i] and (interval[0] < lower[i] or interval[1] > upper[i]):
+            bound = lower[i] if interval[0] < lower[i] else upper[i]
+            reasons[i] = (f"its 95 % interval ({interval[0]:.4g} .. {interval[1]:.4g}) "
+                          f"reaches the bound {bound:g}: the data do not bound it")
         if not reasons[i] and profile != "none":
-            needs = profile == "all" or interval[0] < lower[i] or not _quadratic(
-                problem, i, x_hat, covariance, sigma, lower, upper, best)
+            needs = profile == "all" or not _quadratic(problem, i, x_hat, covariance, sigma,
+                                                       lower, upper, best)
             if needs:
                 sides = [_profile_side(problem, i, x_hat, sigma[i], d, lower, upper, best)
                          for d in (-1.0, 1.0)]
