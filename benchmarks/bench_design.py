@@ -30,22 +30,17 @@ import argparse
 import json
 import math
 import os
-import re
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from reference_time import reference_seconds
 
 ROOT = Path(__file__).resolve().parents[1]
-REFERENCE = Path("/work/shared/bench/reference.py")
 
 
-def reference_seconds() -> float:
-    out = subprocess.run([sys.executable, str(REFERENCE)], capture_output=True, text=True,
-                         check=True).stdout
-    return float(re.search(r"([0-9.]+) seconds", out).group(1))
 
 
 def boundary_wall() -> tuple[float, int]:

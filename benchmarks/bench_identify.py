@@ -20,21 +20,9 @@ Not a test: the numbers depend on the machine and its load.
 
 from __future__ import annotations
 
-import re
-import subprocess
-import sys
 import time
-from pathlib import Path
 
-REFERENCE = Path("/work/shared/bench/reference.py")
-
-
-def reference_seconds() -> float:
-    if not REFERENCE.is_file():
-        return float("nan")
-    out = subprocess.run([sys.executable, str(REFERENCE)], capture_output=True, text=True,
-                         check=True).stdout
-    return float(re.findall(r"([0-9.]+) seconds", out)[-1])
+from reference_time import reference_seconds
 
 
 def main() -> None:

@@ -19,25 +19,18 @@ Not a test: the numbers depend on the machine and its load.
 from __future__ import annotations
 
 import argparse
-import re
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from reference_time import reference_seconds
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "limit-cycle.toml"
-REFERENCE = Path("/work/shared/bench/reference.py")
 
 
-def reference_seconds() -> float:
-    if not REFERENCE.is_file():
-        return float("nan")
-    out = subprocess.run([sys.executable, str(REFERENCE)], capture_output=True, text=True,
-                         check=True).stdout
-    return float(re.findall(r"([0-9.]+) seconds", out)[-1])
 
 
 def best_of(repeat: int, function) -> float:
