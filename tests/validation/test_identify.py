@@ -180,3 +180,21 @@ def test_a_nearly_rigid_hinge_has_no_identifiable_stiffness():
     assert "bound" in stiffness.reason
     assert damping.identifiable
     assert damping.interval[0] <= -0.36 <= damping.interval[1]
+
+
+def test_noise_free_data_are_fitted_at_the_integrations_accuracy():
+    """A simulation as data: the residuals are the two integrators' differences (~5 rtol),
+    so the noise is floored at 1000 rtol and says so; every parameter is identified and
+    recovered to within its (then tiny) interval."""
+    from iadsim.identify import record_from_trajectory
+
+    truth = tables(duration_s=3.0)
+    run = config.from_dict(truth)
+    trajectory = simulate(run.vehicle, run.environment, run.case, run.solver)
+    record = record_from_trajectory(trajectory, ["alpha_deg", "delta_theta_deg"], "exact")
+    result = fit(start_from(truth, **{KAPPA: 6.0, ETA: 0.8}), [record], [KAPPA, ETA])
+    assert "floored" in result.message
+    for estimate, true in zip(result.estimates, (5.0, 1.0), strict=False):
+        assert estimate.identifiable, estimate.reason
+        assert estimate.interval[0] <= true <= estimate.interval[1]
+        assert estimate.std_error < 1e-5 * true

@@ -31,6 +31,12 @@ DEFAULT_PER_SHOT = ("case.initial.alpha_deg", "case.initial.q_deg_s")
 POSITIVE_SUFFIXES = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad",
                      "mass_kg", "inertia_kg_m2", "reference_area_m2", "reference_length_m",
                      "roll_inertia_kg_m2")
+#: An estimated noise is never below this many integration tolerances (rtol) of the
+#: column's largest value: below it the residuals are the integrators' differences (two
+#: integrators at rtol 1e-8 differ by ~5 rtol on the paper's alpha, and bias eta_hat by
+#: 4e-7 relative on noise-free data, which a floor of 100 rtol still did not cover), not
+#: a noise whose likelihood the statistics could use.
+NOISE_FLOOR_RTOLS = 1000.0
 #: Largest number of residual evaluations of one least-squares run.
 MAX_EVALUATIONS = 40
 #: Spread of the extra starts: each parameter times exp(N(0, START_SPREAD)).
@@ -59,6 +65,7 @@ class _Problem:
                                           r.time_s.shape) for c in cols}
                       for r, cols in zip(records, self.columns, strict=True)]
         self.integrations = 0
+        self.floored = set()
         self._cache = None
 
     @property
@@ -118,7 +125,11 @@ class _Problem:
                 residual = record.columns[column] - simulated[k][column]
                 dof = max(len(residual) - informed, 1)
                 rms = math.sqrt(float(np.sum(residual**2)) / dof)
-                self.sigma[k][column] = np.full(record.time_s.shape, max(rms, 1e-300))
+                floor = NOISE_FLOOR_RTOLS * self.solver.rtol * max(
+                    float(np.abs(record.columns[column]).max()), 1e-300)
+                if rms < floor:
+                    self.floored.add(f"{record.name}: {column}")
+                self.sigma[k][column] = np.full(record.time_s.shape, max(rms, floor))
         self._cache = None
 
 
@@ -238,6 +249,10 @@ def fit(run_config, records, estimate, *, per_shot=None, seed: int = 0, starts: 
                f"identified from {len(records)} record(s) in {problem.integrations} "
                f"integrations" + (f"; not identifiable: {', '.join(unidentified)}"
                                   if unidentified else ""))
+    if problem.floored:
+        message += (f"; residuals below the integration's accuracy (noise-free data?): the "
+                    f"noise of {', '.join(sorted(problem.floored))} was floored at "
+                    f"{NOISE_FLOOR_RTOLS:g} rtol of the column's largest value")
     return IdentificationResult(estimates, correlation, fitted, problem.integrations,
                                 iterations, float(0.5 * residual @ residual), starts, message,
                                 noise_estimated)
