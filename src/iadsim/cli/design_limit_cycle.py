@@ -162,9 +162,9 @@ def run(args) -> int:
         if args.format == "json":
             _write(args, json.dumps(document, indent=2))
         elif args.format == "csv":
-            _write(args, output.to_csv(document["limit_cycles"] and [
-                {k: v for k, v in c.items() if k != "effective_cmq"}
-                for c in document["limit_cycles"]] or [{"amplitude_deg": math.nan}]))
+            rows = [{k: v for k, v in c.items() if k != "effective_cmq"}
+                    for c in document["limit_cycles"]]
+            _write(args, output.to_csv(rows or [{"amplitude_deg": math.nan}]))
         else:
             _write(args, _trim_text(document))
         return 0
