@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from iadsim import scalar_math
+from iadsim.aero import optional
 from iadsim.case import Case
 from iadsim.environment import Environment
 from iadsim.vehicle import Body, Vehicle
@@ -108,19 +109,6 @@ class PointFlow(NamedTuple):
     mach: object
 
 
-def moment_reference_x_m(body: Body):
-    """x of the point the body's coefficients are about, relative to C [m] (0: C itself,
-    also for a model that does not say)."""
-    return getattr(body.aero, "moment_reference_x_m", 0.0)
-
-
-def normal_force_damping(aero, alpha_rad, mach, xp=np):
-    """C_NQ of a model about its reference point (0 for a model that has none)."""
-    if not hasattr(aero, "normal_force_damping"):
-        return 0.0
-    return aero.normal_force_damping(alpha_rad, mach, xp)
-
-
 def flow_at_reference(body: Body, u, w, pitch_rate, flow: Flow, xp=np) -> PointFlow:
     """Angle of attack, speed, dynamic pressure and Mach at the body's reference point P.
 
@@ -134,7 +122,7 @@ def flow_at_reference(body: Body, u, w, pitch_rate, flow: Flow, xp=np) -> PointF
     sqrt(1 + (w_P^2 - w^2) / |v_C|^2), which is 1 to the bit when P = C: a vehicle without
     reference points gets the numbers it had before they existed.
     """
-    x_p = moment_reference_x_m(body)
+    x_p = optional.moment_reference_x_m(body.aero)
     w_p = w - pitch_rate * x_p
     ratio = xp.sqrt(1.0 + (w_p - w) * (w_p + w) / (flow.speed_m_s * flow.speed_m_s))
     speed = flow.speed_m_s * ratio
@@ -153,7 +141,7 @@ def aero_load(body: Body, u, w, pitch_rate, flow: Flow, xp=np):
     point = flow_at_reference(body, u, w, pitch_rate, flow, xp)
     c_a, c_n, c_m = body.aero.coefficients(point.alpha_rad, point.mach, xp)
     c_mq = body.aero.pitch_damping(point.alpha_rad, point.mach, xp)
-    c_nq = normal_force_damping(body.aero, point.alpha_rad, point.mach, xp)
+    c_nq = optional.normal_force_damping(body.aero, point.alpha_rad, point.mach, xp)
     qs = point.dynamic_pressure_pa * body.reference_area_m2
     rate = pitch_rate * body.reference_length_m / (2.0 * point.speed_m_s)
     moment = (c_m + c_mq * rate) * qs * body.reference_length_m

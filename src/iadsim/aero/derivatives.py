@@ -4,6 +4,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from iadsim.aero import optional
 from iadsim.aero.newtonian import transfer_small_alpha
 
 #: Angle step for the central differences [rad]; the paper's models are linear near zero.
@@ -28,9 +29,7 @@ def damping_at_zero(model, mach: float) -> float:
 
 def normal_damping_at_zero(model, mach: float) -> float:
     """C_NQ at alpha = 0 (0 for a model without one)."""
-    if not hasattr(model, "normal_force_damping"):
-        return 0.0
-    return float(model.normal_force_damping(0.0, mach, np))
+    return float(optional.normal_force_damping(model, 0.0, mach, np))
 
 
 class AttachmentDerivatives(NamedTuple):
@@ -53,7 +52,7 @@ def about_attachment(body, mach: float) -> AttachmentDerivatives:
     """
     model = body.aero
     cn_alpha, cm_alpha = static_slopes(model, mach)
-    x_p = float(getattr(model, "moment_reference_x_m", 0.0))
+    x_p = float(optional.moment_reference_x_m(model))
     cnq, cmq = normal_damping_at_zero(model, mach), damping_at_zero(model, mach)
     if x_p != 0.0:
         cm_alpha, cnq, cmq = transfer_small_alpha(cm_alpha, cn_alpha, cnq, cmq, x_p,

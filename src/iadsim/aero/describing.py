@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from iadsim.aero import optional
+
 #: Points of the trapezoidal rule over the full period: the integrand C_mQ(A cos psi)
 #: sin^2 psi is smooth and 2 pi-periodic, so the rule is exact for trigonometric
 #: polynomials of degree < 64 (a polynomial C_mQ of degree <= 60 in alpha) and converges
@@ -42,7 +44,7 @@ class ConstantDamping:
 
     @property
     def moment_reference_x_m(self) -> float:
-        return float(getattr(self.model, "moment_reference_x_m", 0.0))
+        return float(optional.moment_reference_x_m(self.model))
 
     def coefficients(self, alpha_rad, mach, xp=np):
         return self.model.coefficients(alpha_rad, mach, xp)
@@ -51,6 +53,4 @@ class ConstantDamping:
         return self.cmq_per_rad + 0.0 * alpha_rad
 
     def normal_force_damping(self, alpha_rad, mach, xp=np):
-        if not hasattr(self.model, "normal_force_damping"):
-            return 0.0 * alpha_rad
-        return self.model.normal_force_damping(alpha_rad, mach, xp)
+        return optional.normal_force_damping(self.model, alpha_rad, mach, xp)

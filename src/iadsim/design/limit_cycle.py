@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import optimize
 
+from iadsim.aero import optional
 from iadsim.aero.describing import ConstantDamping, effective_damping
 from iadsim.analysis.modes import linearise
 from iadsim.dynamics import flow_at_c
@@ -117,8 +118,8 @@ def damping_affine(vehicle, environment, case, reference_state, label: str = "tr
         coordinates=lins[0].coordinates, j_zero=lins[0].jacobian,
         d_shell=lins[1].jacobian - lins[0].jacobian, d_iad=lins[2].jacobian - lins[0].jacobian,
         speed_m_s=float(flow.speed_m_s), mach=float(flow.mach),
-        reference_x_m=tuple(float(getattr(getattr(vehicle, name).aero, "moment_reference_x_m",
-                                          0.0)) for name in BODIES),
+        reference_x_m=tuple(float(optional.moment_reference_x_m(getattr(vehicle, name).aero))
+                            for name in BODIES),
         label=label)
 
 

@@ -64,6 +64,8 @@ class _Problem:
         self.sigma = [{c: np.broadcast_to(np.asarray(r.sigma.get(c, 1.0), dtype=float),
                                           r.time_s.shape) for c in cols}
                       for r, cols in zip(records, self.columns, strict=True)]
+        self.residual_size = sum(len(r.time_s) * len(cols)
+                                 for r, cols in zip(records, self.columns, strict=True))
         self.integrations = 0
         self.floored = set()
         self._cache = None
@@ -163,12 +165,11 @@ def _least_squares(problem: _Problem, x0, lower, upper):
         try:
             return problem.evaluate(x)[0]
         except (InputError, sensitivity.IntegrationError):
-            return np.full(problem.evaluate_size, 1e6)
+            return np.full(problem.residual_size, 1e6)
 
     def jacobian(x):
         return problem.evaluate(x)[1]
 
-    problem.evaluate_size = problem.evaluate(x0)[0].size
     x0 = np.clip(x0, np.where(np.isfinite(lower), lower + 1e-12 * np.abs(x0), lower), upper)
     return least_squares(residuals, x0, jac=jacobian, bounds=(lower, upper), method="trf",
                          x_scale="jac", max_nfev=MAX_EVALUATIONS, xtol=1e-10, ftol=1e-12,

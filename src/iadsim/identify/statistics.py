@@ -70,7 +70,7 @@ def _profile_cost(problem, index, value, x_hat, lower, upper) -> float:
         try:
             return problem.evaluate(full(z))[0]
         except (InputError, RuntimeError):
-            return np.full(problem.evaluate_size, 1e6)
+            return np.full(problem.residual_size, 1e6)
 
     result = least_squares(residuals, np.clip(x_hat[free], lower[free], upper[free]),
                            jac=lambda z: problem.evaluate(full(z))[1][:, free],
