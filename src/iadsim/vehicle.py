@@ -36,9 +36,14 @@ class Body:
     reference_area_m2: float
     reference_length_m: float
     aero: object = field(repr=False)
+    roll_inertia_kg_m2: float = math.nan
+    y_cm_m: float = 0.0
 
     def __post_init__(self) -> None:
         checks.positive("mass_kg", self.mass_kg)
+        if not math.isnan(self.roll_inertia_kg_m2):
+            checks.positive("roll_inertia_kg_m2", self.roll_inertia_kg_m2)
+        checks.finite("y_cm_m", self.y_cm_m)
         checks.positive("inertia_kg_m2", self.inertia_kg_m2)
         checks.finite("x_cm_m", self.x_cm_m)
         checks.finite("z_cm_m", self.z_cm_m)
@@ -63,14 +68,26 @@ class Body:
 
 @dataclass(frozen=True)
 class Interface:
-    """Torsion spring-damper at C: M_R = -kappa (theta - theta') - eta (Q - Q') (eq 19)."""
+    """Torsion spring-damper at C: M_R = -kappa (theta - theta') - eta (Q - Q') (eq 19).
+
+    In 3-D the same kappa and eta act isotropically in bending (pitch and yaw).  Twist
+    about the axis is locked (the bodies roll together) unless ``twist_free``: then the
+    twist spring-damper ``twist_kappa_nm_per_rad``, ``twist_eta_nms_per_rad`` acts on it.
+    """
 
     kappa_nm_per_rad: float
     eta_nms_per_rad: float
+    twist_free: bool = False
+    twist_kappa_nm_per_rad: float = 0.0
+    twist_eta_nms_per_rad: float = 0.0
 
     def __post_init__(self) -> None:
         checks.non_negative("kappa_nm_per_rad", self.kappa_nm_per_rad)
         checks.non_negative("eta_nms_per_rad", self.eta_nms_per_rad)
+        checks.non_negative("twist_kappa_nm_per_rad", self.twist_kappa_nm_per_rad)
+        checks.non_negative("twist_eta_nms_per_rad", self.twist_eta_nms_per_rad)
+        if not isinstance(self.twist_free, bool):
+            raise InputError("twist_free", "be true or false", self.twist_free)
 
 
 @dataclass(frozen=True)

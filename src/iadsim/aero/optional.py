@@ -14,3 +14,8 @@ def normal_force_damping(model, alpha_rad, mach, xp=np):
     if not hasattr(model, "normal_force_damping"):
         return 0.0 * alpha_rad
     return model.normal_force_damping(alpha_rad, mach, xp)
+
+
+def roll_damping(model) -> float:
+    """C_lp, dC_l / d(p d / (2V)) [per rad] (0 without one: the paper has no roll)."""
+    return getattr(model, "clp_per_rad", 0.0)

@@ -1,0 +1,288 @@
+"""3-D equations of motion: a 6-DOF aeroshell with the IAD on a bending hinge at C
+(docs/theory-3d.md).
+
+State (:data:`STATE_NAMES_3D`, 20 components): the velocity of C in aeroshell axes
+(u, v, w), the aeroshell body rates (p, q, r), the hinge rates dphi/dt, the aeroshell
+attitude quaternion (body to inertial), the hinge rotation vector phi, the position
+(downrange, crossrange, altitude) and the roll angle of the non-rolling frame.
+
+The hinge: the aeroshell's attitude relative to the IAD is R_IB = exp([phi]x) with
+phi = (twist, Delta theta, Delta psi) in aeroshell (= IAD) axes, so the IAD's rate is
+omega' = omega - J_r(phi) dphi/dt.  The planar model's Delta theta is phi_y.  Twist is
+locked (phi_x = 0) unless ``vehicle.interface.twist_free``; a locked hinge
+(``vehicle.rigid``) has phi = 0.  The spring-damper acts on phi: the generalised forces
+are -kappa phi_bend - eta dphi_bend/dt (isotropic in bending), and the twist spring's on
+phi_x.
+
+The generalised accelerations come from Kane's equations, M(phi) a = f, with the
+generalised speeds s = (v_C, omega, dphi/dt): M is the kinetic-energy matrix
+sum_k m_k A_k^T A_k + W_k^T I_k W_k of the partial velocities A_k (of each body's centre
+of mass) and W_k (of its angular velocity), and f the generalised active forces minus the
+velocity-dependent inertia terms.  Locked speeds are left out of the system.
+"""
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from iadsim import rotations as rot
+from iadsim import scalar_math
+from iadsim.aero.axisymmetric import axisymmetric_load, body_flow
+from iadsim.vehicle import Body, Vehicle
+
+STATE_NAMES_3D = (
+    "u_m_s", "v_m_s", "w_m_s",
+    "p_rad_s", "q_rad_s", "r_rad_s",
+    "twist_rate_rad_s", "delta_theta_rate_rad_s", "delta_psi_rate_rad_s",
+    "quat_0", "quat_1", "quat_2", "quat_3",
+    "twist_rad", "delta_theta_rad", "delta_psi_rad",
+    "downrange_m", "crossrange_m", "altitude_m",
+    "roll_nr_rad",
+)
+#: Slices of the state.
+VELOCITY, RATES, HINGE_RATES = slice(0, 3), slice(3, 6), slice(6, 9)
+QUATERNION, HINGE, POSITION, ROLL_NR = slice(9, 13), slice(13, 16), slice(16, 19), 19
+ALTITUDE = 18
+
+_E = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+def _vec(y, part: slice):
+    return tuple(y[i] for i in range(part.start, part.stop))
+
+
+def free_speeds(vehicle: Vehicle) -> tuple[int, ...]:
+    """Indices of the generalised speeds that move: all but the locked hinge rates."""
+    if vehicle.rigid:
+        return (0, 1, 2, 3, 4, 5)
+    return (0, 1, 2, 3, 4, 5, 6, 7, 8) if vehicle.interface.twist_free else (
+        0, 1, 2, 3, 4, 5, 7, 8)
+
+
+def inertia_times(body: Body, w):
+    """I w for the body's axisymmetric inertia about its CM, in its own axes."""
+    return (body.roll_inertia_kg_m2 * w[0], body.inertia_kg_m2 * w[1],
+            body.inertia_kg_m2 * w[2])
+
+
+class Kinematics(NamedTuple):
+    """What the state says about the two bodies, in aeroshell axes."""
+
+    velocity: tuple  # of C
+    rates: tuple  # aeroshell omega
+    hinge: tuple  # phi
+    hinge_rates: tuple  # dphi/dt
+    iad_rates: tuple  # omega' = omega - J_r dphi/dt
+    shell_cm: tuple  # r of the aeroshell CM from C
+    iad_cm: tuple  # r of the IAD CM from C
+    attitude: tuple  # rows of R_NB
+
+
+def kinematics(vehicle: Vehicle, y) -> Kinematics:
+    shell, iad = vehicle.aeroshell, vehicle.iad
+    phi, phi_rate = _vec(y, HINGE), _vec(y, HINGE_RATES)
+    omega = _vec(y, RATES)
+    return Kinematics(
+        velocity=_vec(y, VELOCITY), rates=omega, hinge=phi, hinge_rates=phi_rate,
+        iad_rates=rot.sub(omega, rot.right_jacobian(phi, phi_rate)),
+        shell_cm=(shell.x_cm_m, shell.y_cm_m, shell.z_cm_m),
+        iad_cm=rot.rotate_back_by_vector(phi, (iad.x_cm_m, iad.y_cm_m, iad.z_cm_m)),
+        attitude=rot.quaternion_matrix(_vec(y, QUATERNION)))
+
+
+def partial_velocities(vehicle: Vehicle, k: Kinematics):
+    """Columns (one per generalised speed) of A_s, W_s, A_i, W_i; ``None`` is zero."""
+    hinge_columns = [rot.neg(rot.right_jacobian(k.hinge, e)) for e in _E]
+    a_s = list(_E) + [rot.cross(e, k.shell_cm) for e in _E] + [None] * 3
+    w_s = [None] * 3 + list(_E) + [None] * 3
+    w_i = [None] * 3 + list(_E) + hinge_columns
+    a_i = list(_E) + [rot.cross(e, k.iad_cm) for e in _E] + [
+        rot.cross(c, k.iad_cm) for c in hinge_columns]
+    return a_s, w_s, a_i, w_i
+
+
+def iad_inertia_times(vehicle: Vehicle, phi, w):
+    """I' w with the IAD's inertia in aeroshell axes: R_BI I' R_IB w."""
+    return rot.rotate_back_by_vector(phi, inertia_times(vehicle.iad,
+                                                        rot.rotate_by_vector(phi, w)))
+
+
+class Loads3D(NamedTuple):
+    """External loads, all in aeroshell axes; moments about C."""
+
+    aero_force: tuple
+    aero_moment: tuple
+    iad_aero_force: tuple
+    iad_aero_moment: tuple
+    thrust_force: tuple
+    iad_thrust_force: tuple
+    gravity: tuple  # gravitational acceleration in aeroshell axes
+    hinge_forces: tuple  # generalised forces of the spring-damper on (phi_x, phi_y, phi_z)
+
+
+class Flow3D(NamedTuple):
+    speed_m_s: object
+    density_kg_m3: object
+    dynamic_pressure_pa: object
+    mach: object
+
+
+def drag_cancelling_thrust(force, velocity):
+    """Thrust at C equal and opposite to the part of ``force`` along ``velocity``."""
+    along = rot.dot(force, velocity) / rot.dot(velocity, velocity)
+    return rot.scale(-along, velocity)
+
+
+@dataclass(frozen=True)
+class EquationsOfMotion3D:
+    """The 3-D vector field of one flight (the fields of the planar
+    :class:`iadsim.dynamics.EquationsOfMotion`)."""
+
+    vehicle: Vehicle
+    atmosphere: object
+    gravity_m_s2: float
+    virtual_thrust: bool
+
+    state_names = STATE_NAMES_3D
+
+    def flow(self, y, xp=np) -> Flow3D:
+        u, v, w = _vec(y, VELOCITY)
+        speed = xp.sqrt(u * u + v * v + w * w)
+        density = self.atmosphere.density(y[ALTITUDE], xp)
+        return Flow3D(speed, density, 0.5 * density * speed * speed,
+                      speed / self.atmosphere.speed_of_sound(y[ALTITUDE], xp))
+
+    def loads(self, y, k: Kinematics, xp=np) -> Loads3D:
+        shell, iad, joint = self.vehicle.aeroshell, self.vehicle.iad, self.vehicle.interface
+        flow = self.flow(y, xp)
+        shell_flow = body_flow(shell.aero, k.velocity, k.rates, flow.speed_m_s,
+                               flow.density_kg_m3, flow.mach, xp)
+        force, moment = axisymmetric_load(shell, shell_flow, k.rates, xp)
+        iad_velocity = rot.rotate_by_vector(k.hinge, k.velocity)
+        iad_rates = rot.rotate_by_vector(k.hinge, k.iad_rates)
+        iad_flow = body_flow(iad.aero, iad_velocity, iad_rates, flow.speed_m_s,
+                             flow.density_kg_m3, flow.mach, xp)
+        iad_force, iad_moment = (rot.rotate_back_by_vector(k.hinge, part) for part in
+                                 axisymmetric_load(iad, iad_flow, iad_rates, xp))
+        on = 1.0 if self.virtual_thrust else 0.0
+        thrust = rot.scale(on, drag_cancelling_thrust(force, k.velocity))
+        iad_thrust = rot.scale(on, drag_cancelling_thrust(iad_force, k.velocity))
+        g = self.gravity_m_s2
+        gravity = (g * k.attitude[2][0], g * k.attitude[2][1], g * k.attitude[2][2])
+        phi, rate = k.hinge, k.hinge_rates
+        hinge = (-joint.twist_kappa_nm_per_rad * phi[0] - joint.twist_eta_nms_per_rad * rate[0],
+                 -joint.kappa_nm_per_rad * phi[1] - joint.eta_nms_per_rad * rate[1],
+                 -joint.kappa_nm_per_rad * phi[2] - joint.eta_nms_per_rad * rate[2])
+        return Loads3D(force, moment, iad_force, iad_moment, thrust, iad_thrust, gravity,
+                       hinge)
+
+    def inertia_remainders(self, k: Kinematics):
+        """The velocity-dependent parts of each body's accelerations (a = A s' + rem):
+        (rem_a_s, rem_alpha_s, rem_a_i, rem_alpha_i), in aeroshell axes."""
+        omega, omega_i, r_s, r_i = k.rates, k.iad_rates, k.shell_cm, k.iad_cm
+        jr_rate = rot.right_jacobian_rate(k.hinge, k.hinge_rates)
+        rem_a_s = rot.add(rot.cross(omega, k.velocity),
+                          rot.cross(omega, rot.cross(omega, r_s)))
+        rem_alpha_i = rot.sub(rot.cross(omega, omega_i), jr_rate)
+        v_i = rot.add(k.velocity, rot.cross(omega_i, r_i))
+        rem_a_i = rot.add(rot.neg(rot.cross(jr_rate, r_i)),
+                          rot.cross(omega_i, rot.cross(rot.sub(omega_i, omega), r_i)),
+                          rot.cross(omega, v_i))
+        return rem_a_s, None, rem_a_i, rem_alpha_i
+
+    def system(self, y, xp=np):
+        """(M, f, free speeds, kinematics, loads) at state ``y``."""
+        vehicle = self.vehicle
+        shell, iad = vehicle.aeroshell, vehicle.iad
+        k = kinematics(vehicle, y)
+        loads = self.loads(y, k, xp)
+        a_s, w_s, a_i, w_i = partial_velocities(vehicle, k)
+        free = free_speeds(vehicle)
+        m_s, m_i = shell.mass_kg, iad.mass_kg
+        i_w_s = [None if w is None else inertia_times(shell, w) for w in w_s]
+        i_w_i = [None if w is None else iad_inertia_times(vehicle, k.hinge, w) for w in w_i]
+        matrix = [[m_s * rot.dot(a_s[j], a_s[n]) + rot.dot(w_s[j], i_w_s[n])
+                   + m_i * rot.dot(a_i[j], a_i[n]) + rot.dot(w_i[j], i_w_i[n])
+                   for n in free] for j in free]
+        rem_a_s, _, rem_a_i, rem_alpha_i = self.inertia_remainders(k)
+        gyro_s = rot.cross(k.rates, inertia_times(shell, k.rates))
+        gyro_i = rot.add(iad_inertia_times(vehicle, k.hinge, rem_alpha_i),
+                         rot.cross(k.iad_rates, iad_inertia_times(vehicle, k.hinge,
+                                                                  k.iad_rates)))
+        at_c = rot.add(loads.aero_force, loads.iad_aero_force, loads.thrust_force,
+                       loads.iad_thrust_force)
+        inertia_s = rot.sub(rot.scale(m_s, loads.gravity), rot.scale(m_s, rem_a_s))
+        inertia_i = rot.sub(rot.scale(m_i, loads.gravity), rot.scale(m_i, rem_a_i))
+        forces = []
+        for j in free:
+            f = (rot.dot(_E[j] if j < 3 else None, at_c)
+                 + rot.dot(w_s[j], rot.sub(loads.aero_moment, gyro_s))
+                 + rot.dot(w_i[j], rot.sub(loads.iad_aero_moment, gyro_i))
+                 + rot.dot(a_s[j], inertia_s) + rot.dot(a_i[j], inertia_i))
+            forces.append(f + loads.hinge_forces[j - 6] if j >= 6 else f)
+        return matrix, forces, free, k, loads
+
+    def accelerations(self, y, xp=np):
+        """ds/dt of all nine generalised speeds (zero for the locked ones)."""
+        matrix, forces, free, _, _ = self.system(y, xp)
+        zero = 0.0 * y[0]
+        matrix = xp.asarray([[entry + zero for entry in row] for row in matrix])
+        rhs = xp.stack([f + zero for f in forces])
+        if matrix.ndim == 3:  # a batch of states along the last axis (derived quantities)
+            matrix, rhs = xp.moveaxis(matrix, -1, 0), xp.moveaxis(rhs, -1, 0)
+        solution = xp.linalg.solve(matrix, rhs[..., None])[..., 0]
+        if solution.ndim == 2:
+            solution = xp.moveaxis(solution, -1, 0)
+        values = [zero] * 9
+        for index, j in enumerate(free):
+            values[j] = solution[index]
+        return values
+
+    def one_state(self, t, y):
+        """dy/dt at one state on Python floats (:mod:`iadsim.scalar_math`)."""
+        return scalar_math.on_floats(self, t, y)
+
+    def __call__(self, t, y, xp=np):
+        """dy/dt for state ``y`` (time does not enter explicitly)."""
+        accelerations = self.accelerations(y, xp)
+        k = kinematics(self.vehicle, y)
+        quaternion_rate = rot.quaternion_rate(_vec(y, QUATERNION), k.rates)
+        inertial = rot.matvec(k.attitude, k.velocity)
+        hinge_rates = k.hinge_rates if not self.vehicle.rigid else rot.scale(0.0, k.hinge_rates)
+        return xp.stack([*accelerations, *quaternion_rate, *hinge_rates,
+                         inertial[0], inertial[1], -inertial[2], k.rates[0]])
+
+
+def mechanical_energy_3d(vehicle: Vehicle, y, gravity_m_s2: float = 0.0):
+    """Kinetic + spring + gravitational potential energy of the pair [J]."""
+    k = kinematics(vehicle, y)
+    shell, iad, joint = vehicle.aeroshell, vehicle.iad, vehicle.interface
+    v_s = rot.add(k.velocity, rot.cross(k.rates, k.shell_cm))
+    v_i = rot.add(k.velocity, rot.cross(k.iad_rates, k.iad_cm))
+    kinetic = 0.5 * (shell.mass_kg * rot.dot(v_s, v_s) + iad.mass_kg * rot.dot(v_i, v_i)
+                     + rot.dot(k.rates, inertia_times(shell, k.rates))
+                     + rot.dot(k.iad_rates, iad_inertia_times(vehicle, k.hinge, k.iad_rates)))
+    phi = k.hinge
+    spring = 0.5 * (joint.kappa_nm_per_rad * (phi[1] ** 2 + phi[2] ** 2)
+                    + joint.twist_kappa_nm_per_rad * phi[0] ** 2)
+    heights = [-rot.matvec(k.attitude, r)[2] for r in (k.shell_cm, k.iad_cm)]
+    potential = gravity_m_s2 * (vehicle.mass_kg * y[ALTITUDE] + shell.mass_kg * heights[0]
+                                + iad.mass_kg * heights[1])
+    return kinetic + spring + potential
+
+
+def angular_momentum_3d(vehicle: Vehicle, y):
+    """Total angular momentum about the inertial origin, in inertial axes [kg m^2/s]."""
+    k = kinematics(vehicle, y)
+    shell, iad = vehicle.aeroshell, vehicle.iad
+    c = (y[16], y[17], -y[ALTITUDE])  # C in inertial axes (z down)
+    total = (0.0, 0.0, 0.0)
+    for body, r, omega, spin in (
+            (shell, k.shell_cm, k.rates, inertia_times(shell, k.rates)),
+            (iad, k.iad_cm, k.iad_rates, iad_inertia_times(vehicle, k.hinge, k.iad_rates))):
+        position = rot.add(c, rot.matvec(k.attitude, r))
+        velocity = rot.matvec(k.attitude, rot.add(k.velocity, rot.cross(omega, r)))
+        total = rot.add(total, rot.scale(body.mass_kg, rot.cross(position, velocity)),
+                        rot.matvec(k.attitude, spin))
+    return total
