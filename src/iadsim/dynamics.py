@@ -17,8 +17,9 @@ import numpy as np
 
 from iadsim import scalar_math
 from iadsim.aero import optional
-from iadsim.case import Case
+from iadsim.case import Case, initial_state_vector
 from iadsim.environment import Environment
+from iadsim.errors import InputError
 from iadsim.vehicle import Body, Vehicle
 
 STATE_NAMES = (
@@ -205,6 +206,21 @@ class EquationsOfMotion:
     gravity_m_s2: float
     virtual_thrust: bool
 
+    state_names = STATE_NAMES
+    altitude_index = 6
+
+    def mach(self, y, xp=np):
+        """Flight Mach number at C (the Mach stop)."""
+        return flow_at_c(y, self.atmosphere, xp).mach
+
+    def attack_angle_rad(self, y, xp=np):
+        """|alpha|, the aeroshell's angle of attack at C (the angle stop)."""
+        return xp.abs(xp.arctan2(y[1], y[0]))
+
+    def iad_attack_angle_rad(self, y, xp=np):
+        """|alpha'|, the IAD's angle of attack (the angle stop)."""
+        return xp.abs(flow_at_c(y, self.atmosphere, xp).alpha_iad_rad)
+
     def loads(self, y, xp=np) -> Loads:
         """Every external load at state ``y`` as named terms."""
         shell, iad = self.vehicle.aeroshell, self.vehicle.iad
@@ -318,14 +334,47 @@ class EquationsOfMotion:
         ])
 
 
-def equations_for(vehicle: Vehicle, environment: Environment, case: Case) -> EquationsOfMotion:
-    """The vector field of a case (gravity switched by the case)."""
-    return EquationsOfMotion(
+def equations_for(vehicle: Vehicle, environment: Environment, case: Case):
+    """The vector field of a case (gravity switched by the case): the planar
+    :class:`EquationsOfMotion`, or :class:`iadsim.dynamics3d.EquationsOfMotion3D` when
+    ``case.motion`` is "3d"."""
+    check_motion(vehicle, case)
+    model = EquationsOfMotion
+    if case.motion == "3d":
+        from iadsim.dynamics3d import EquationsOfMotion3D as model
+    return model(
         vehicle=vehicle,
         atmosphere=environment.atmosphere,
         gravity_m_s2=environment.gravity_m_s2 if case.gravity else 0.0,
         virtual_thrust=case.virtual_thrust,
     )
+
+
+def check_motion(vehicle: Vehicle, case: Case) -> None:
+    """A vehicle fit for the case's motion model: in 3-D each body states its roll inertia;
+    a planar case has no lateral CM offset and no free twist (they would be ignored)."""
+    for name in ("aeroshell", "iad"):
+        body = getattr(vehicle, name)
+        if case.motion == "3d" and not body.roll_inertia_kg_m2 > 0.0:
+            raise InputError(f"vehicle.{name}.roll_inertia_kg_m2",
+                             'be given (a positive axial inertia) for case.motion = "3d"',
+                             "missing")
+        if case.motion == "planar" and body.y_cm_m != 0.0:
+            raise InputError(f"vehicle.{name}.y_cm_m", 'be 0 in a planar case (set '
+                             'case.motion = "3d" for a lateral CM offset)', body.y_cm_m)
+    if case.motion == "planar" and vehicle.interface.twist_free:
+        raise InputError("interface.twist_kappa_nm_per_rad", 'not be set in a planar case '
+                         '(a twist needs case.motion = "3d")',
+                         vehicle.interface.twist_kappa_nm_per_rad)
+
+
+def initial_state(eom, case: Case, speed_of_sound_m_s: float) -> np.ndarray:
+    """The state at t = 0 of ``case`` for the motion model of ``eom``."""
+    if eom.state_names == STATE_NAMES:
+        return initial_state_vector(case.initial, speed_of_sound_m_s)
+    from iadsim.dynamics3d import initial_state_vector_3d
+
+    return initial_state_vector_3d(eom.vehicle, case.initial, speed_of_sound_m_s)
 
 
 def mechanical_energy(vehicle: Vehicle, y, gravity_m_s2: float = 0.0, xp=np):

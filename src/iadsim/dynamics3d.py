@@ -145,6 +145,19 @@ class EquationsOfMotion3D:
     virtual_thrust: bool
 
     state_names = STATE_NAMES_3D
+    altitude_index = ALTITUDE
+
+    def mach(self, y, xp=np):
+        """Flight Mach number at C (the Mach stop)."""
+        return self.flow(y, xp).mach
+
+    def attack_angle_rad(self, y, xp=np):
+        """The aeroshell's total angle of attack at C (the angle stop)."""
+        return total_alpha(_vec(y, VELOCITY), xp)
+
+    def iad_attack_angle_rad(self, y, xp=np):
+        """The IAD's total angle of attack at C (the angle stop)."""
+        return total_alpha(rot.rotate_by_vector(_vec(y, HINGE), _vec(y, VELOCITY)), xp)
 
     def flow(self, y, xp=np) -> Flow3D:
         u, v, w = _vec(y, VELOCITY)
@@ -286,3 +299,35 @@ def angular_momentum_3d(vehicle: Vehicle, y):
         total = rot.add(total, rot.scale(body.mass_kg, rot.cross(position, velocity)),
                         rot.matvec(k.attitude, spin))
     return total
+
+
+def initial_state_vector_3d(vehicle: Vehicle, initial, speed_of_sound_m_s: float) -> np.ndarray:
+    """State (:data:`STATE_NAMES_3D`) at t = 0 from a case's initial conditions [SI].
+
+    u = V cos(alpha) cos(beta), v = V sin(beta), w = V sin(alpha) cos(beta); the attitude is
+    yaw 0, pitch theta, roll phi (3-2-1); the hinge phi = (0, Delta theta, Delta psi) with
+    the pitch bend rate q - q' (zero on a locked hinge); the non-rolling frame starts as the
+    unrolled body frame (its roll angle is phi).
+    """
+    from iadsim.constants import DEG
+
+    speed = initial.mach * speed_of_sound_m_s
+    alpha, beta = initial.alpha_deg * DEG, initial.beta_deg * DEG
+    bend_rate = 0.0 if vehicle.rigid else (initial.q_deg_s - initial.q_iad_deg_s) * DEG
+    quaternion = rot.quaternion_from_euler(0.0, initial.theta_deg * DEG, initial.phi_deg * DEG)
+    return np.array([
+        speed * np.cos(alpha) * np.cos(beta), speed * np.sin(beta),
+        speed * np.sin(alpha) * np.cos(beta),
+        initial.p_deg_s * DEG, initial.q_deg_s * DEG, initial.r_deg_s * DEG,
+        0.0, bend_rate, 0.0,
+        *quaternion,
+        0.0, initial.delta_theta_deg * DEG, initial.delta_psi_deg * DEG,
+        0.0, 0.0, initial.altitude_m,
+        initial.phi_deg * DEG,
+    ])
+
+
+def total_alpha(velocity, xp=np):
+    """atan2(|(v, w)|, u): the total angle of attack of a velocity in body axes."""
+    u, v, w = velocity
+    return xp.arctan2(xp.sqrt(v * v + w * w), u)

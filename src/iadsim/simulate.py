@@ -9,8 +9,8 @@ import math
 import numpy as np
 
 from iadsim import atmosphere, stored_runs
-from iadsim.case import Case, initial_state_vector
-from iadsim.dynamics import EquationsOfMotion, equations_for
+from iadsim.case import Case
+from iadsim.dynamics import EquationsOfMotion, equations_for, initial_state
 from iadsim.environment import Environment
 from iadsim.solver_options import METHODS, SolverOptions, output_times
 from iadsim.stop_rules import StopRules
@@ -51,7 +51,7 @@ def _guarded(eom: EquationsOfMotion, max_evaluations: int):
     return rhs, calls
 
 
-def _ending(result, names, atmosphere) -> tuple[str, str, np.ndarray, np.ndarray]:
+def _ending(result, names, atmosphere, altitude_index: int = 6) -> tuple[str, str, np.ndarray, np.ndarray]:
     """(termination, message, times, states) of a ``solve_ivp`` result: the output grid plus
     the stopping point of the event that fired (:mod:`iadsim.stop_rules`)."""
     time, states = result.t, result.y
@@ -69,7 +69,7 @@ def _ending(result, names, atmosphere) -> tuple[str, str, np.ndarray, np.ndarray
     if reason == "altitude-range":
         low, high = atmosphere.altitude_range_m
         message = (f"left the atmosphere's valid range [{low:g}, {high:g}] m at "
-                   f"t = {time[-1]:.6g} s, altitude {states[6, -1]:.6g} m")
+                   f"t = {time[-1]:.6g} s, altitude {states[altitude_index, -1]:.6g} m")
     return reason, message, time, states
 
 
@@ -106,10 +106,10 @@ def _integrate(vehicle: Vehicle, environment: Environment, case: Case,
 
     eom = equations_for(vehicle, environment, case)
     speed_of_sound = float(environment.atmosphere.speed_of_sound(case.initial.altitude_m))
-    y0 = initial_state_vector(case.initial, speed_of_sound)
+    y0 = initial_state(eom, case, speed_of_sound)
     rhs, calls = _guarded(eom, solver.max_steps)
     rules = StopRules.of(case, environment.atmosphere)
-    events = rules.scipy_events(environment.atmosphere, case)
+    events = rules.scipy_events(eom, case)
     try:
         # An overflowing state (e.g. eta_hat = 1e300) ends the run through the finiteness
         # checks of ``rhs`` with one reason, not with a screenful of RuntimeWarnings.
@@ -119,8 +119,9 @@ def _integrate(vehicle: Vehicle, environment: Environment, case: Case,
                                events=events or None, rtol=solver.rtol, atol=solver.atol,
                                dense_output=False)
     except _SolverAbort as abort:
-        return Trajectory.failed(case.name, abort.reason, calls[0])
-    reason, message, time, states = _ending(result, rules.names, environment.atmosphere)
+        return Trajectory.failed(case.name, abort.reason, calls[0], eom.state_names)
+    reason, message, time, states = _ending(result, rules.names, environment.atmosphere,
+                                            eom.altitude_index)
     return Trajectory(
         case_name=case.name,
         time_s=time,
@@ -132,4 +133,5 @@ def _integrate(vehicle: Vehicle, environment: Environment, case: Case,
         nfev=int(result.nfev),
         njev=int(result.njev),
         nlu=int(result.nlu),
+        state_names=eom.state_names,
     )

@@ -18,6 +18,10 @@ termination         margin                  rule on when
 ``duration`` ends a run that reached ``case.duration_s``; ``solver-failure`` one the
 integrator gave up on; ``altitude-range`` (the case left its atmosphere's valid altitudes)
 is a failure too.
+
+The margins read the motion model (:class:`iadsim.dynamics.EquationsOfMotion` or
+:class:`iadsim.dynamics3d.EquationsOfMotion3D`): in 3-D the angle stops are on the total
+angles of attack alpha_T, alpha'_T.
 """
 
 import math
@@ -28,7 +32,6 @@ import numpy as np
 from iadsim import scalar_math
 from iadsim.case import Case
 from iadsim.constants import DEG
-from iadsim.dynamics import flow_at_c
 
 #: Every way a run ends.  Integer codes (the batched backend's) index this tuple.
 TERMINATIONS = ("duration", "mach", "alpha", "alpha_iad", "solver-failure", "altitude-range")
@@ -40,25 +43,26 @@ ANGLE_STOPS = ("alpha", "alpha_iad")
 STATUSES = ("success", "failed")
 
 
-def mach_margin(y, atmosphere, stop_mach, alpha_limit_rad, xp=np):
+def mach_margin(y, eom, stop_mach, alpha_limit_rad, xp=np):
     """stop_mach - Mach: crosses zero when the flight slows to the Mach floor."""
-    return stop_mach - flow_at_c(y, atmosphere, xp).mach
+    return stop_mach - eom.mach(y, xp)
 
 
-def alpha_margin(y, atmosphere, stop_mach, alpha_limit_rad, xp=np):
-    """|alpha| - limit (the aeroshell's angle of attack at C)."""
-    return xp.abs(xp.arctan2(y[1], y[0])) - alpha_limit_rad
+def alpha_margin(y, eom, stop_mach, alpha_limit_rad, xp=np):
+    """|alpha| - limit (the aeroshell's angle of attack at C; in 3-D its total one)."""
+    return eom.attack_angle_rad(y, xp) - alpha_limit_rad
 
 
-def alpha_iad_margin(y, atmosphere, stop_mach, alpha_limit_rad, xp=np):
-    """|alpha'| - limit (the IAD's angle of attack)."""
-    return xp.abs(flow_at_c(y, atmosphere, xp).alpha_iad_rad) - alpha_limit_rad
+def alpha_iad_margin(y, eom, stop_mach, alpha_limit_rad, xp=np):
+    """|alpha'| - limit (the IAD's angle of attack; in 3-D its total one)."""
+    return eom.iad_attack_angle_rad(y, xp) - alpha_limit_rad
 
 
-def altitude_margin(y, atmosphere, stop_mach, alpha_limit_rad, xp=np):
+def altitude_margin(y, eom, stop_mach, alpha_limit_rad, xp=np):
     """max(low - h, h - high): positive outside the atmosphere's valid altitudes."""
-    low, high = atmosphere.altitude_bounds()
-    return xp.maximum(low - y[6], y[6] - high)
+    low, high = eom.atmosphere.altitude_bounds()
+    altitude = y[eom.altitude_index]
+    return xp.maximum(low - altitude, altitude - high)
 
 
 #: Margin of each stop rule, by termination name.
@@ -102,19 +106,19 @@ class StopRules:
         """:data:`TERMINATIONS` index of each margin."""
         return tuple(TERMINATIONS.index(name) for name in self.names)
 
-    def margins(self, y, atmosphere, stop_mach, alpha_limit_rad, xp=np) -> list:
-        """Every margin at state ``y``, in :attr:`names` order."""
-        return [MARGINS[name](y, atmosphere, stop_mach, alpha_limit_rad, xp)
+    def margins(self, y, eom, stop_mach, alpha_limit_rad, xp=np) -> list:
+        """Every margin at state ``y`` of the motion model ``eom`` (planar or 3-D), in
+        :attr:`names` order."""
+        return [MARGINS[name](y, eom, stop_mach, alpha_limit_rad, xp)
                 for name in self.names]
 
-    def scipy_events(self, atmosphere, case: Case) -> list:
+    def scipy_events(self, eom, case: Case) -> list:
         """One terminal ``solve_ivp`` event per margin (zero crossing upwards)."""
         alpha_limit = alpha_limit_rad(case)
         events = []
         for name in self.names:
             def event(t, y, margin=MARGINS[name]):
-                return scalar_math.on_floats(margin, y, atmosphere, case.stop_mach,
-                                             alpha_limit)
+                return scalar_math.on_floats(margin, y, eom, case.stop_mach, alpha_limit)
             event.terminal, event.direction = True, 1
             events.append(event)
         return events

@@ -54,8 +54,32 @@ def _moment_about_cm(r_x, r_z, force):
     return -(r_z * force[0] - r_x * force[1])
 
 
+def derived_names(state_names: tuple) -> tuple[str, ...]:
+    """The derived series of a motion model (named by its states): :data:`DERIVED`, or
+    :data:`iadsim.outputs3d.DERIVED_3D` in 3-D."""
+    if state_names == STATE_NAMES:
+        return tuple(DERIVED)
+    from iadsim.outputs3d import DERIVED_3D
+
+    return tuple(DERIVED_3D)
+
+
+def derived_units(state_names: tuple) -> dict:
+    """name -> (units, long name) of :func:`derived_names`."""
+    if state_names == STATE_NAMES:
+        return DERIVED
+    from iadsim.outputs3d import DERIVED_3D
+
+    return DERIVED_3D
+
+
 def derived_quantities(eom: EquationsOfMotion, states: np.ndarray) -> dict[str, np.ndarray]:
-    """Every series of :data:`DERIVED`, evaluated at each column of ``states`` (8 x N)."""
+    """Every series of :data:`DERIVED`, evaluated at each column of ``states`` (8 x N); of
+    :data:`iadsim.outputs3d.DERIVED_3D` for a 3-D model."""
+    if eom.state_names != STATE_NAMES:
+        from iadsim.outputs3d import derived_quantities_3d
+
+        return derived_quantities_3d(eom, states)
     if states.shape[1] == 0:
         return {name: np.empty(0) for name in DERIVED}
     y = states
@@ -99,8 +123,9 @@ class Trajectory:
     Attributes
     ----------
     time_s, states
-        Output times (N,) and states (8, N) in :data:`iadsim.dynamics.STATE_NAMES` order; the
-        last column is the stopping point when a stop rule fired.
+        Output times (N,) and states (8, N) in :data:`iadsim.dynamics.STATE_NAMES` order (20
+        in :data:`iadsim.dynamics3d.STATE_NAMES_3D` order in 3-D, ``state_names``); the last
+        column is the stopping point when a stop rule fired.
     derived
         Series of :data:`DERIVED` (degrees at this edge, SI otherwise).
     status
@@ -123,12 +148,21 @@ class Trajectory:
     nfev: int
     njev: int = 0
     nlu: int = 0
+    state_names: tuple = STATE_NAMES
 
     @classmethod
-    def failed(cls, case_name: str, reason: str, nfev: int) -> "Trajectory":
-        return cls(case_name=case_name, time_s=np.empty(0), states=np.empty((8, 0)),
-                   derived={name: np.empty(0) for name in DERIVED}, status="failed",
-                   termination="solver-failure", message=reason, nfev=nfev)
+    def failed(cls, case_name: str, reason: str, nfev: int,
+               state_names: tuple = STATE_NAMES) -> "Trajectory":
+        return cls(case_name=case_name, time_s=np.empty(0),
+                   states=np.empty((len(state_names), 0)),
+                   derived={name: np.empty(0) for name in derived_names(state_names)},
+                   status="failed", termination="solver-failure", message=reason, nfev=nfev,
+                   state_names=state_names)
+
+    @property
+    def three_d(self) -> bool:
+        """Whether this is a run of the 3-D model."""
+        return self.state_names != STATE_NAMES
 
     @property
     def ok(self) -> bool:
@@ -141,8 +175,8 @@ class Trajectory:
     def __getitem__(self, name: str) -> np.ndarray:
         if name == "time_s":
             return self.time_s
-        if name in STATE_NAMES:
-            return self.states[STATE_NAMES.index(name)]
+        if name in self.state_names:
+            return self.states[self.state_names.index(name)]
         return self.derived[name]
 
     @property

@@ -58,7 +58,7 @@ def _solver(name: str, options: BackendOptions):
 
 def _stop_margins(y, args, stop_rules: StopRules):
     """The margins of :mod:`iadsim.stop_rules` (args: eom, stop_mach, alpha_limit, ...)."""
-    return jnp.stack(stop_rules.margins(y, args[0].atmosphere, args[1], args[2], XP))
+    return jnp.stack(stop_rules.margins(y, args[0], args[1], args[2], XP))
 
 
 def _save_angles(t, y, args):
