@@ -18,6 +18,7 @@ Paths that are not leaves of the explicit tables but are still valid:
 from __future__ import annotations
 
 import copy
+import math
 import dataclasses
 import difflib
 
@@ -41,8 +42,12 @@ CATEGORICAL = {"environment.preset": presets.ENVIRONMENTS}
 
 
 def _fields(obj, skip=()) -> dict:
-    return {f.name: ("none" if getattr(obj, f.name) is None else getattr(obj, f.name))
-            for f in dataclasses.fields(obj) if f.name not in skip}
+    """The dataclass's fields as TOML values; a NaN float is a value not given (a planar
+    body's roll inertia) and is left out."""
+    values = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)
+              if f.name not in skip}
+    return {name: ("none" if value is None else value) for name, value in values.items()
+            if not (isinstance(value, float) and math.isnan(value))}
 
 
 def vehicle_preset_tables(name: str) -> dict:

@@ -34,7 +34,7 @@ SECTIONS = ("vehicle", "interface", "environment", "case", "solver")
 #: reads past them, so the same file serves ``iadsim simulate`` and that task.
 TASK_SECTIONS = ("sweep", "montecarlo")
 BODY_FIELDS = ("mass_kg", "inertia_kg_m2", "x_cm_m", "z_cm_m", "reference_area_m2",
-               "reference_length_m")
+               "reference_length_m", "roll_inertia_kg_m2", "y_cm_m")
 INTERFACE_KEYS = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad")
 ATMOSPHERES = ("exponential", "constant", "us1976", "table")
 TABLE_ATMOSPHERE_KEYS = ("file", "gas_constant_j_kg_k", "gamma")
