@@ -61,12 +61,12 @@ def test_one_state_gives_the_bits_of_the_numpy_evaluation(name):
 
 @pytest.mark.parametrize("name", ["paper free flight", "earth-hiad"])
 def test_stop_margins_give_the_bits_of_the_numpy_evaluation(name):
-    _, environment, case = FLIGHTS[name]
-    atmosphere = environment.atmosphere
+    vehicle, environment, case = FLIGHTS[name]
+    eom = equations_for(vehicle, environment, case)
     for y in _states(np.random.default_rng(5), 100):
         for margin in MARGINS.values():
-            expected = margin(y, atmosphere, 2.5, 0.5)
-            got = scalar_math.on_floats(margin, y, atmosphere, 2.5, 0.5)
+            expected = margin(y, eom, 2.5, 0.5)
+            got = scalar_math.on_floats(margin, y, eom, 2.5, 0.5)
             assert np.float64(got).tobytes() == np.float64(expected).tobytes()
 
 

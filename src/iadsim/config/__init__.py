@@ -36,6 +36,10 @@ TASK_SECTIONS = ("sweep", "montecarlo")
 BODY_FIELDS = ("mass_kg", "inertia_kg_m2", "x_cm_m", "z_cm_m", "reference_area_m2",
                "reference_length_m", "roll_inertia_kg_m2", "y_cm_m")
 INTERFACE_KEYS = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad")
+#: Fields that keep their class defaults when a table without a preset leaves them out:
+#: what only the 3-D model reads (a planar file never names them).
+OPTIONAL_FIELDS = ("roll_inertia_kg_m2", "y_cm_m", "beta_deg", "p_deg_s", "r_deg_s",
+                   "delta_psi_deg", "phi_deg", "motion")
 ATMOSPHERES = ("exponential", "constant", "us1976", "table")
 TABLE_ATMOSPHERE_KEYS = ("file", "gas_constant_j_kg_k", "gamma")
 
@@ -96,7 +100,7 @@ def _build(cls, table: dict, prefix: str, base=None, defaults_ok: bool = False, 
             values[name] = _typed(table[name], hints[name], f"{prefix}.{name}")
         elif base is not None:
             values[name] = getattr(base, name)
-        elif defaults_ok:
+        elif defaults_ok or name in OPTIONAL_FIELDS:
             continue
         else:
             raise InputError(f"{prefix}.{name}", "be given (no default without a preset)",
