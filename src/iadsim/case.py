@@ -9,7 +9,6 @@ from iadsim import checks
 from iadsim.constants import DEG
 from iadsim.errors import InputError
 
-
 #: The initial conditions only the 3-D model has.
 THREE_D_INITIAL = ("beta_deg", "p_deg_s", "r_deg_s", "delta_psi_deg", "phi_deg")
 #: The motion models: the paper's planar 4-DOF one and the 3-D one (docs/theory-3d.md).

@@ -82,6 +82,8 @@ class Kinematics(NamedTuple):
 def kinematics(vehicle: Vehicle, y) -> Kinematics:
     shell, iad = vehicle.aeroshell, vehicle.iad
     phi, phi_rate = _vec(y, HINGE), _vec(y, HINGE_RATES)
+    if vehicle.rigid:  # a locked hinge does not move, whatever the state's hinge rates
+        phi_rate = rot.scale(0.0, phi_rate)
     omega = _vec(y, RATES)
     return Kinematics(
         velocity=_vec(y, VELOCITY), rates=omega, hinge=phi, hinge_rates=phi_rate,

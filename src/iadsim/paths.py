@@ -18,9 +18,9 @@ Paths that are not leaves of the explicit tables but are still valid:
 from __future__ import annotations
 
 import copy
-import math
 import dataclasses
 import difflib
+import math
 
 from iadsim import config, presets
 from iadsim.config.aero import (

@@ -51,7 +51,8 @@ def _guarded(eom: EquationsOfMotion, max_evaluations: int):
     return rhs, calls
 
 
-def _ending(result, names, atmosphere, altitude_index: int = 6) -> tuple[str, str, np.ndarray, np.ndarray]:
+def _ending(result, names, atmosphere, altitude_index: int = 6
+            ) -> tuple[str, str, np.ndarray, np.ndarray]:
     """(termination, message, times, states) of a ``solve_ivp`` result: the output grid plus
     the stopping point of the event that fired (:mod:`iadsim.stop_rules`)."""
     time, states = result.t, result.y
