@@ -147,3 +147,67 @@ def case_epicyclic(vehicle, environment, case) -> Epicyclic:
     return epicyclic_coefficients(vehicle, speed, float(atmosphere.density(h0)),
                                   case.initial.mach, math.radians(case.initial.p_deg_s),
                                   bool(case.virtual_thrust))
+
+
+# ----------------------------------------------------------------------------- fit
+
+
+@dataclass(frozen=True)
+class CircularFit:
+    """xi(t) ~ K1 e^{lambda_1 t} + K2 e^{lambda_2 t}, the larger |Im lambda| first."""
+
+    eigenvalues: tuple
+    amplitudes: tuple
+    rms_residual: float
+
+
+def _pencil(signal: np.ndarray, step_s: float, order: int) -> np.ndarray:
+    """Continuous-time poles of a complex signal: matrix pencil (Hua & Sarkar, IEEE Trans.
+    ASSP 38(5), 1990) truncated to ``order``."""
+    columns = max(order + 1, min(signal.size // 3, 80))
+    hankel = np.lib.stride_tricks.sliding_window_view(signal, columns + 1)
+    _, _, vh = np.linalg.svd(hankel, full_matrices=False)
+    v = vh[:order].conj().T
+    z = np.linalg.eigvals(np.linalg.lstsq(v[:-1], v[1:], rcond=None)[0])
+    return np.log(z.astype(complex)) / step_s
+
+
+def fit_circular_modes(time_s, xi) -> CircularFit:
+    """Fit two circular modes to a complex angle record (uniformly sampled).
+
+    Matrix pencil for the start, then variable projection (the amplitudes by linear least
+    squares for given exponents) refined by :func:`scipy.optimize.least_squares` on the
+    four real exponent parts.
+    """
+    from scipy.optimize import least_squares
+
+    time = np.asarray(time_s, dtype=float)
+    signal = np.asarray(xi, dtype=complex)
+    if time.ndim != 1 or time.size != signal.size or time.size < 12:
+        raise InputError("time_s, xi", "be equal-length records of at least 12 samples",
+                         (time.size, signal.size))
+    steps = np.diff(time)
+    if np.ptp(steps) > 1e-6 * np.median(steps):
+        raise InputError("time_s", "be uniformly spaced", float(np.ptp(steps)))
+    t = time - time[0]
+    start = _pencil(signal, float(np.median(steps)), 2)
+
+    def basis(x):
+        poles = x[0::2] + 1j * x[1::2]
+        return np.exp(np.outer(t, poles))
+
+    def residual(x):
+        matrix = basis(x)
+        amplitudes = np.linalg.lstsq(matrix, signal, rcond=None)[0]
+        error = matrix @ amplitudes - signal
+        return np.concatenate([error.real, error.imag])
+
+    x0 = np.array([start[0].real, start[0].imag, start[1].real, start[1].imag])
+    solution = least_squares(residual, x0, xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    poles = solution.x[0::2] + 1j * solution.x[1::2]
+    amplitudes = np.linalg.lstsq(basis(solution.x), signal, rcond=None)[0] * np.exp(
+        -poles * time[0])
+    order = np.argsort(-np.abs(poles.imag))
+    rms = float(np.sqrt(np.mean(solution.fun**2) * 2.0))
+    return CircularFit(tuple(complex(poles[i]) for i in order),
+                       tuple(complex(amplitudes[i]) for i in order), rms)
