@@ -348,3 +348,33 @@ def linear_modes_3d(vehicle: Vehicle, environment: Environment, case: Case) -> l
         raise InputError("case.motion", 'be "3d" for the 3-D modes', case.motion)
     eom = equations_for(vehicle, environment, case)
     return modes_3d(linearise_3d(eom, trim_state_3d(environment, case)))
+
+
+def frozen_modes_along_3d(trajectory, vehicle: Vehicle, environment: Environment,
+                          case: Case, every_s: float = 0.5) -> list:
+    """Frozen 3-D modes along a trajectory (as :func:`iadsim.analysis.modes.frozen_modes_along`):
+    at each chosen sample the speed, spin p, attitude and position are held and the motion
+    linearised about v = w = 0, q = r = 0 and an unloaded hinge."""
+    from iadsim import checks
+    from iadsim.analysis.modes import FrozenModes, every_indices
+
+    checks.positive("every_s", every_s)
+    if not trajectory.time_s.size:
+        raise InputError("trajectory", "hold samples (a failed run has none)",
+                         trajectory.message)
+    eom = equations_for(vehicle, environment, case)
+    results = []
+    for index in every_indices(trajectory.time_s, every_s):
+        y = np.array(trajectory.states[:, index], dtype=float)
+        speed = float(np.linalg.norm(y[:3]))
+        reference = y.copy()
+        reference[:9] = 0.0
+        reference[_INDEX["u_m_s"]] = speed
+        reference[_INDEX["p_rad_s"]] = y[_INDEX["p_rad_s"]]
+        reference[13:16] = 0.0
+        modes = modes_3d(linearise_3d(eom, reference))
+        results.append(FrozenModes(time_s=float(trajectory.time_s[index]),
+                                   mach=float(trajectory.derived["mach"][index]),
+                                   altitude_m=float(y[_INDEX["altitude_m"]]),
+                                   speed_m_s=speed, modes=modes))
+    return results

@@ -13,6 +13,7 @@ from iadsim import io
 from iadsim.aero.linear import CMQ_SETTINGS
 from iadsim.analysis.fit import PAPER_R2_THRESHOLD, fit_decay
 from iadsim.analysis.modes import frozen_modes_along, linear_modes
+from iadsim.analysis.modes3d import frozen_modes_along_3d, linear_modes_3d
 from iadsim.analysis.regime import SETTLED_GROWTH_PER_CYCLE, classify_regime
 from iadsim.cli.common import add_run_arguments, run_config_from_args
 from iadsim.errors import InputError
@@ -45,7 +46,11 @@ def register(commands) -> None:
         description="Linearise the equations of motion at the case's trim (alpha = 0, "
                     "Q = Q' = 0, Delta theta = 0, u = V0) and list its modes.  For free "
                     "flight the point is frozen (not an equilibrium); --along S lists frozen "
-                    "modes every S seconds of the simulated flight.")
+                    "modes every S seconds of the simulated flight.  A 3-D case (case.motion "
+                    "= \"3d\") spins at its initial roll rate p: its pitch-yaw modes are "
+                    "circular ones of xi = beta_nr + i alpha_nr in the non-rolling frame, "
+                    "each listed once with its sense (+: turning as a positive p), the "
+                    "faster of a pair labelled nutation, the slower precession.")
     add_run_arguments(modes)
     modes.add_argument("--along", type=float, metavar="S",
                        help="simulate the case and give frozen modes every S seconds")
@@ -125,16 +130,27 @@ def run_fit(args) -> int:
 
 
 def _mode_lines(modes) -> list[str]:
-    return [f"  {m.kind:16s} decay {m.decay_per_s:+12.6g} 1/s  omega {m.omega_rad_s:10.5g} "
-            f"rad/s  {m.description}" for m in modes]
+    return [_mode_line(m) for m in modes]
+
+
+def _mode_line(m) -> str:
+    if not hasattr(m, "sense"):
+        return (f"  {m.kind:16s} decay {m.decay_per_s:+12.6g} 1/s  omega {m.omega_rad_s:10.5g} "
+                f"rad/s  {m.description}")
+    zeta = "" if math.isnan(m.damping_ratio) else f"zeta {m.damping_ratio:+.4g}  "
+    return (f"  {m.kind:16s} {m.branch or '-':10s} decay {m.decay_per_s:+12.6g} 1/s  omega "
+            f"{m.sense * m.omega_rad_s:+11.5g} rad/s ({m.omega_rad_s / (2 * math.pi):.4g} Hz)  "
+            f"{zeta}{m.description}")
 
 
 def run_modes(args) -> int:
     run_config = run_config_from_args(args)
     vehicle, environment, case = run_config.vehicle, run_config.environment, run_config.case
+    three_d = case.motion == "3d"
     if args.along is not None:
         trajectory = simulate(vehicle, environment, case, run_config.solver)
-        points = frozen_modes_along(trajectory, vehicle, environment, case, every_s=args.along)
+        along = frozen_modes_along_3d if three_d else frozen_modes_along
+        points = along(trajectory, vehicle, environment, case, every_s=args.along)
         if args.format == "json":
             print(_json([{"time_s": p.time_s, "mach": p.mach, "altitude_m": p.altitude_m,
                           "modes": [m.as_dict() for m in p.modes]} for p in points]))
@@ -144,13 +160,15 @@ def run_modes(args) -> int:
                   f"{point.altitude_m:.0f} m (frozen)")
             print("\n".join(_mode_lines(point.modes)))
         return 0
-    modes = linear_modes(vehicle, environment, case)
+    modes = (linear_modes_3d if three_d else linear_modes)(vehicle, environment, case)
     if args.format == "json":
         print(_json([m.as_dict() for m in modes]))
         return 0
     trim = "trim" if case.virtual_thrust and not case.gravity else "frozen initial point"
+    spin = (f", 3-D, spin p = {case.initial.p_deg_s:g} deg/s, circular modes of beta_nr + i "
+            "alpha_nr (+: turning as a positive p)") if three_d else ""
     print(f"{case.name} at kappa_hat {run_config.kappa_hat:.4g}, eta_hat "
-          f"{run_config.eta_hat:.4g} ({trim}); decay > 0 grows")
+          f"{run_config.eta_hat:.4g} ({trim}{spin}); decay > 0 grows")
     print("\n".join(_mode_lines(modes)))
     return 0
 

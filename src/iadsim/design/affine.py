@@ -132,6 +132,20 @@ def _drop_neutral(coordinates, j0, column):
             dropped)
 
 
+def require_planar(case: Case) -> None:
+    """Every design answer is of the planar motion: a 3-D case is refused (one line).
+
+    Raises
+    ------
+    InputError
+        Naming ``case.motion`` when it is not "planar".
+    """
+    if case.motion != "planar":
+        raise InputError("case.motion", 'be "planar" for design (3-D stability boundaries '
+                         "versus spin are not computed; sweep case.initial.p_deg_s "
+                         "instead)", case.motion)
+
+
 def affine_jacobian(vehicle: Vehicle, environment: Environment, case: Case,
                     reference_state, label: str = "trim") -> AffineJacobian:
     """J0, c at ``reference_state`` (Delta theta = 0, Q = Q'), hats of the case's q_inf,0.
@@ -142,6 +156,7 @@ def affine_jacobian(vehicle: Vehicle, environment: Environment, case: Case,
         For a locked hinge (nothing to design), a reference with a loaded interface, or a
         vehicle that is not statically stable about C (kappa_hat undefined, eq 25).
     """
+    require_planar(case)
     y_ref = np.asarray(reference_state, dtype=float)
     if vehicle.rigid:
         raise InputError("vehicle.rigid", "be false (a locked hinge has no interface to "

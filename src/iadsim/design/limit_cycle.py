@@ -25,6 +25,7 @@ from scipy import optimize
 from iadsim.aero import optional
 from iadsim.aero.describing import ConstantDamping, effective_damping
 from iadsim.analysis.modes import linearise
+from iadsim.design.affine import require_planar
 from iadsim.dynamics import flow_at_c
 from iadsim.errors import InputError
 from iadsim.simulate import equations_for
@@ -103,6 +104,7 @@ def damping_affine(vehicle, environment, case, reference_state, label: str = "tr
                    ) -> DampingAffine:
     """:class:`DampingAffine` of ``vehicle`` (its interface, locked or free) at
     ``reference_state``."""
+    require_planar(case)
     y = np.asarray(reference_state, dtype=float)
     if y[2] != 0.0 or y[3] != 0.0:
         raise InputError("reference_state", "have Q = Q' = 0 (the damping moment is then "

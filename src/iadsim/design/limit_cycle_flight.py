@@ -29,6 +29,7 @@ from scipy import integrate
 from iadsim import checks
 from iadsim.analysis.modes import every_indices
 from iadsim.analysis.regime import oscillation_peaks
+from iadsim.design.affine import require_planar
 from iadsim.design.limit_cycle import (
     DEFAULT_MAX_AMPLITUDE_DEG,
     DEFAULT_SCAN_POINTS,
@@ -83,6 +84,7 @@ def along_flight(vehicle, environment, case, solver=None, every_s: float = DEFAU
                  max_amplitude_deg: float = DEFAULT_MAX_AMPLITUDE_DEG,
                  points: int = DEFAULT_SCAN_POINTS) -> list[FlightPoint]:
     """The limit-cycle amplitudes along the simulated flight (module docstring)."""
+    require_planar(case)
     checks.positive("every", every_s)
     trajectory = simulate(vehicle, environment, case, solver)
     if not trajectory.ok or trajectory.time_s.size < 2:

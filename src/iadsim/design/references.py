@@ -13,7 +13,7 @@ import numpy as np
 
 from iadsim import checks
 from iadsim.analysis.modes import every_indices, trim_state
-from iadsim.design.affine import AffineJacobian, affine_jacobian
+from iadsim.design.affine import AffineJacobian, affine_jacobian, require_planar
 from iadsim.design.spectrum import Margin, spectrum
 from iadsim.errors import InputError
 from iadsim.simulate import simulate
@@ -40,6 +40,7 @@ def flight_references(vehicle, environment, case, solver=None, times_s=None,
     InputError
         When the simulation fails or a requested time lies outside the flight.
     """
+    require_planar(case)
     trajectory = simulate(vehicle, environment, case, solver)
     if not trajectory.ok or trajectory.time_s.size < 2:
         raise InputError("case", "fly (the simulation of the flight failed)",
