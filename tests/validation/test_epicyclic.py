@@ -87,7 +87,7 @@ def test_spin_splits_the_pitch_mode_as_the_theory_says():
 @pytest.mark.parametrize("p_deg_s", SPINS_DEG_S)
 def test_simulation_matches_theory(p_deg_s):
     """Two circular modes fitted to the simulated xi(t) (1 deg start, 2.5 s) have the
-    theory's rates and damping rates within 0.5 % (measured up to 3.2e-5 and 9e-6)."""
+    theory's rates and damping rates within 0.5 % (measured up to 3.5e-5 and 1.2e-5)."""
     vehicle, environment, case = spinning(p_deg_s)
     trajectory = simulate(vehicle, environment, case)
     assert trajectory.ok
