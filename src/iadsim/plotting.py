@@ -8,6 +8,7 @@ from matplotlib import colors
 REGIME_STYLE = {
     "stable": ("statically and dynamically stable", "#4c9a5b"),
     "limit-cycle": ("limit cycle (settled oscillation)", "#7b5ea7"),
+    "coning": ("coning (settled total angle of attack, 3-D)", "#3a78b5"),
     "dynamically-unstable": ("statically stable, dynamically unstable", "#e0a030"),
     "divergent": ("divergent", "#b2413a"),
     "failed": ("not computed (solver failure)", "#9a9a9a"),

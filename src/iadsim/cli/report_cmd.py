@@ -13,7 +13,9 @@ def register(commands) -> None:
         "report", help="interactive maps of a sweep dataset (one self-contained HTML file)",
         description="Write DIR/report.html: every map of the sweep in OUT.nc, hover a cell "
                     "for its values, click it for its decimated alpha(t) and Delta theta(t). "
-                    "Opens offline (Plotly embedded).")
+                    "Opens offline (Plotly embedded).  PNG maps of a kappa_hat x eta_hat "
+                    "sweep beside it and, for a 3-D sweep, the alpha-beta rosette and "
+                    "alpha_T(t) of one case per regime (simulated again).")
     parser.add_argument("dataset", type=Path, help="sweep dataset (.nc) from 'iadsim sweep'")
     parser.add_argument("-o", "--output", type=Path, default=None,
                         help="output folder (default: DATASET without .nc, plus '-report')")
@@ -30,9 +32,17 @@ def run(args) -> int:
     output = args.output or args.dataset.with_name(args.dataset.stem + "-report")
     path = write_dataset_report(args.dataset, output)
     print(f"report: {path} ({path.stat().st_size / 1e6:.1f} MB)")
-    for figure in static_maps(args.dataset, output):
+    for figure in static_maps(args.dataset, output) + three_d_cases(args.dataset, output):
         print(f"figure: {figure}")
     return 0
+
+
+def three_d_cases(dataset_path: Path, output: Path) -> list[Path]:
+    """PNG rosette and alpha_T(t) of a few representative cases of a 3-D sweep, simulated
+    again (:func:`iadsim.reproduce.report3d.case_figures`); nothing for a planar sweep."""
+    from iadsim.reproduce import report3d  # imports JAX: see iadsim.cli
+
+    return report3d.case_figures(sweep_dataset.read(dataset_path), output)
 
 
 def static_maps(dataset_path: Path, output: Path) -> list[Path]:

@@ -21,11 +21,16 @@ def register(commands) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help="output file: .csv (one row per time; the growth rate per "
                         "two-cycle window in NAME.growth.csv beside it) or .nc (NetCDF, both)")
+    parser.add_argument("--figure", type=Path, metavar="OUT.png",
+                        help="also draw the run: alpha, alpha' and Delta theta against time "
+                        "(planar); the alpha-beta rosette in the non-rolling frame, alpha_T "
+                        "and the bend against time (3-D)")
     parser.set_defaults(handler=run)
 
 
 def run(args) -> int:
     io.check_output_suffix(args.output)
+    _check_figure_suffix(args.figure)
     if args.from_output is not None:
         if args.config is not None:
             raise InputError("--from", "not be combined with a CONFIG file", str(args.config))
@@ -42,7 +47,30 @@ def run(args) -> int:
     if growth is not None:
         print(f"  {_growth_line(growth)}"
               + (f" -> {io.growth_csv_path(path)}" if path.suffix == ".csv" else ""))
+    if args.figure is not None and trajectory.time_s.size:
+        print(f"figure: {_draw(trajectory, run_config, args.figure)}")
     return 0 if trajectory.ok else 1
+
+
+#: Figure formats of ``--figure`` (matplotlib's writers for them).
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def _check_figure_suffix(path) -> None:
+    if path is not None and path.suffix not in FIGURE_SUFFIXES:
+        raise InputError("--figure", f"end in {', '.join(FIGURE_SUFFIXES)}", str(path))
+
+
+def _draw(trajectory, run_config, path: Path) -> Path:
+    """The run's figure: :func:`iadsim.reproduce.figures.motion_3d` for a 3-D run,
+    :func:`~iadsim.reproduce.figures.time_history` for a planar one."""
+    from iadsim import plotting3d
+    from iadsim.reproduce import figures  # matplotlib: see iadsim.cli
+
+    if not trajectory.three_d:
+        return figures.time_history(trajectory, trajectory.case_name, path)
+    title = plotting3d.title_3d(trajectory, run_config.kappa_hat, run_config.eta_hat)
+    return figures.motion_3d(trajectory, title, run_config.case.max_abs_alpha_deg, path)
 
 
 def _growth_line(growth) -> str:

@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from PIL import Image  # noqa: E402
 
-from iadsim import plotting, provenance  # noqa: E402
+from iadsim import plotting, plotting3d, provenance  # noqa: E402
 
 #: Print-legible defaults for every figure written here.
 STYLE = {"font.size": 10, "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 150,
@@ -87,6 +87,25 @@ def time_history(trajectory, title: str, path: Path) -> Path:
         plotting.angle_history(top, trajectory, title)
         plotting.pitch_difference_history(bottom, trajectory)
         top.set_xlabel("")
+        return _save(fig, path)
+
+
+@_redrawn_when_changed
+def motion_3d(trajectory, title: str, stop_angle_deg, path: Path) -> Path:
+    """A 3-D run: the alpha-beta rosette in the non-rolling frame (left, the IAD dashed),
+    alpha_T(t) of both bodies (right, top) and the bend (right, bottom)."""
+    with plt.rc_context(STYLE):
+        fig = plt.figure(figsize=(11.0, 5.0))
+        grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.25))
+        left = fig.add_subplot(grid[:, 0])
+        top = fig.add_subplot(grid[0, 1])
+        bottom = fig.add_subplot(grid[1, 1], sharex=top)
+        plotting3d.rosette(left, trajectory, stop_angle_deg, iad=True,
+                           title="non-rolling frame")
+        plotting3d.total_alpha_history(top, trajectory, stop_angle_deg)
+        plotting3d.bend_history(bottom, trajectory)
+        top.set_xlabel("")
+        fig.suptitle(title)
         return _save(fig, path)
 
 
