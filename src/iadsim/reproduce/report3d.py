@@ -82,7 +82,9 @@ def case_figures(dataset, output: Path, most: int = MOST_CASES) -> list[Path]:
         trajectory = simulate(run.vehicle, run.environment, run.case, run.solver)
         if not trajectory.time_s.size:
             continue
-        title = (f"{label} (sweep case {index}: {_label(values)}), re-simulated\n"
+        swept = _label(values)
+        title = (f"{label} (sweep case {index}{': ' + swept if swept else ''}), "
+                 "re-simulated\n"
                  + plotting3d.title_3d(trajectory, run.kappa_hat, run.eta_hat))
         out.append(figures.motion_3d(trajectory, title, run.case.max_abs_alpha_deg,
                                      output / f"case-{index}-{label}.png"))
