@@ -130,13 +130,16 @@ def bend_history(ax, trajectory):
     return ax
 
 
-def title_3d(trajectory, kappa_hat=None, eta_hat=None) -> str:
-    """'NAME, kappa_hat K, eta_hat E, p0 P deg/s' (the hats where known)."""
+def title_3d(trajectory, kappa_hat=None, eta_hat=None, regime=None) -> str:
+    """'NAME, kappa_hat K, eta_hat E, p0 P deg/s, REGIME' (the hats and the regime where
+    known)."""
     parts = [trajectory.case_name]
     if kappa_hat is not None and eta_hat is not None:
         parts.append(f"$\\hat\\kappa$ {kappa_hat:.4g}, $\\hat\\eta$ {eta_hat:.4g}")
     if trajectory.time_s.size:
         parts.append(f"$p_0$ {float(trajectory['p_rate_deg_s'][0]):.4g} deg/s")
+    if regime:
+        parts.append(regime)
     return ", ".join(parts)
 
 

@@ -19,7 +19,6 @@ from iadsim.cli import main, simulate_cmd  # noqa: E402
 from iadsim.constants import DEG  # noqa: E402
 from iadsim.reproduce import figures, report3d  # noqa: E402
 from iadsim.simulate import simulate  # noqa: E402
-from iadsim.sweep.spec import SweepSpec  # noqa: E402
 
 KAPPA_HAT, ETA_HAT = 3.0, 1.0
 
@@ -141,6 +140,7 @@ def test_iad_rosette_is_the_aeroshells_displaced_by_the_bend(run3d):
 def test_motion_3d_figure_file_is_deterministic(run3d, tmp_path):
     title = plotting3d.title_3d(run3d, KAPPA_HAT, ETA_HAT)
     assert title == "constant-velocity, $\\hat\\kappa$ 3, $\\hat\\eta$ 1, $p_0$ 60 deg/s"
+    assert plotting3d.title_3d(run3d, regime="coning").endswith("60 deg/s, coning")
     first = figures.motion_3d(run3d, title, 10.0, tmp_path / "a.png")
     second = figures.motion_3d(run3d, title, 10.0, tmp_path / "b.png")
     assert first.read_bytes() == second.read_bytes()
@@ -172,7 +172,8 @@ def test_simulate_figure_option(tmp_path, capsys, run3d, monkeypatch):
     config = SimpleNamespace(kappa_hat=KAPPA_HAT, eta_hat=ETA_HAT,
                              case=SimpleNamespace(max_abs_alpha_deg=30.0))
     path = simulate_cmd._draw(run3d, config, tmp_path / "run3d.png")
-    title = plotting3d.title_3d(run3d, KAPPA_HAT, ETA_HAT)
+    # the stable paper case with a spin, damped: the regime read from alpha_T and xi
+    title = plotting3d.title_3d(run3d, KAPPA_HAT, ETA_HAT, "stable")
     assert figures.drawn_from(path) == figures.inputs_digest("motion_3d",
                                                              [run3d, title, 30.0])
     capsys.readouterr()
@@ -216,24 +217,44 @@ def test_coning_has_its_own_colour_on_the_regime_map():
     plt.close(fig)
 
 
+def _recorded_spec(case_table: dict, dims=()):
+    """What report3d reads of a sweep's spec: its tables, dims and swept values.  (A stand-in:
+    SweepSpec with the 3-D vehicle and case.motion needs the config3d branch's reader.)"""
+    return SimpleNamespace(tables={"case": case_table}, dims=dims, values_at=lambda i: {})
+
+
 def test_report_draws_re_simulated_cases_of_a_three_d_sweep(tmp_path, monkeypatch):
-    spec = SweepSpec.of_preset("constant-velocity", {"vehicle.cmq": "stable",
-                                                "interface.kappa_hat": KAPPA_HAT,
-                                                "interface.eta_hat": ETA_HAT})
-    dataset = xr.Dataset(attrs={"spec_json": spec.to_json()})
-    assert not report3d.is_three_d(spec)
-    assert report3d.case_figures(dataset, tmp_path) == []  # planar: nothing to add
-    assert report3d.case_figures(xr.Dataset(), tmp_path) == []  # no spec
-    # a 3-D sweep (config files with case.motion come with the config3d branch): the
-    # recorded configuration of each case is simulated again and drawn
+    specs = {"planar": _recorded_spec({"preset": "constant-velocity"}),
+             "3d": _recorded_spec({"preset": "constant-velocity", "motion": "3d"}),
+             "axis": _recorded_spec({"preset": "constant-velocity"}, ("case.motion",))}
+    assert [report3d.has_three_d_cases(s) for s in specs.values()] == [False, True, True]
+    monkeypatch.setattr(report3d, "sweep_spec",
+                        lambda dataset: specs.get(dataset.attrs.get("spec")))
+    assert report3d.case_figures(xr.Dataset(attrs={"spec": "planar"}), tmp_path) == []
+    # each representative case's recorded configuration is simulated again and drawn
     vehicle, environment, case = _three_d_run(duration_s=0.5)
     recorded = SimpleNamespace(vehicle=vehicle, environment=environment, case=case,
                                solver=None, kappa_hat=KAPPA_HAT, eta_hat=ETA_HAT)
     monkeypatch.setattr(report3d.cases, "run_config", lambda spec, values: recorded)
-    paths = report3d.case_figures(dataset, tmp_path)
+    paths = report3d.case_figures(xr.Dataset(attrs={"spec": "3d"}), tmp_path)
     assert [p.name for p in paths] == ["case-0-centre.png"]
     trajectory = simulate(vehicle, environment, case)
-    title = ("centre (sweep case 0), re-simulated\n"
-             + plotting3d.title_3d(trajectory, KAPPA_HAT, ETA_HAT))
+    title = ("sweep case 0 (centre), simulated again\n"
+             + plotting3d.title_3d(trajectory, KAPPA_HAT, ETA_HAT, "stable"))
     assert figures.drawn_from(paths[0]) == figures.inputs_digest(
         "motion_3d", [trajectory, title, 30.0])
+    # a case whose recorded motion is planar is not drawn
+    monkeypatch.setattr(report3d.cases, "run_config",
+                        lambda spec, values: SimpleNamespace(case=presets.paper_scenario(
+                            "constant-velocity", KAPPA_HAT, ETA_HAT).case))
+    assert report3d.case_figures(xr.Dataset(attrs={"spec": "3d"}), tmp_path) == []
+    assert report3d.case_figures(xr.Dataset(), tmp_path) == []  # no spec recorded
+
+
+def test_representative_cases_of_a_motion_axis_are_three_d():
+    regimes = [["stable", "limit-cycle"], ["stable", "coning"]]
+    dataset, dims = _regime_dataset(regimes, [["success"] * 2] * 2)
+    dataset = dataset.rename({dims[0]: "case.motion"})
+    dataset = dataset.assign_coords({"case.motion": ["planar", "3d"]})
+    chosen = report3d.representative_cases(dataset, ("case.motion", dims[1]))
+    assert chosen == [("stable", 2), ("coning", 3)]  # the planar row's limit cycle: not 3-D

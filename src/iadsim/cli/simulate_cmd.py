@@ -65,11 +65,13 @@ def _draw(trajectory, run_config, path: Path) -> Path:
     """The run's figure: :func:`iadsim.reproduce.figures.motion_3d` for a 3-D run,
     :func:`~iadsim.reproduce.figures.time_history` for a planar one."""
     from iadsim import plotting3d
+    from iadsim.analysis.regime3d import classify_trajectory_3d
     from iadsim.reproduce import figures  # matplotlib: see iadsim.cli
 
     if not trajectory.three_d:
         return figures.time_history(trajectory, trajectory.case_name, path)
-    title = plotting3d.title_3d(trajectory, run_config.kappa_hat, run_config.eta_hat)
+    title = plotting3d.title_3d(trajectory, run_config.kappa_hat, run_config.eta_hat,
+                                classify_trajectory_3d(trajectory).regime)
     return figures.motion_3d(trajectory, title, run_config.case.max_abs_alpha_deg, path)
 
 
