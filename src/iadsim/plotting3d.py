@@ -73,17 +73,19 @@ def rosette(ax, trajectory, stop_angle_deg=None, iad=False, title=""):
     case's total-alpha stop, None: none) and, with ``iad``, the IAD's angles in the same
     frame (:func:`iad_non_rolling_deg`)."""
     beta, alpha = trajectory["beta_nr_deg"], trajectory["alpha_nr_deg"]
+    radius = np.hypot(beta, alpha)
     if iad:
         beta_iad, alpha_iad = iad_non_rolling_deg(trajectory)
         ax.plot(beta_iad, alpha_iad, color="C1", lw=0.8, ls="--", alpha=0.8,
                 label="IAD", gid="rosette-iad")
+        radius = np.concatenate([radius, np.hypot(beta_iad, alpha_iad)])
     ax.plot(beta, alpha, color="C0", lw=1.0, label="aeroshell", gid="rosette")
     if beta.size:
         ax.plot(beta[:1], alpha[:1], "o", color="C2", ms=6, label="start",
                 gid="rosette-start")
         ax.plot(beta[-1:], alpha[-1:], "s", color="C3", ms=6, label="end",
                 gid="rosette-end")
-    if _in_view(stop_angle_deg, np.hypot(beta, alpha), ax):
+    if _in_view(stop_angle_deg, radius, ax):
         angle = np.linspace(0.0, 2.0 * np.pi, 361)
         ax.plot(stop_angle_deg * np.cos(angle), stop_angle_deg * np.sin(angle), color="0.75",
                 lw=0.8, ls=":", label=f"stop at {stop_angle_deg:g} deg", gid="stop-circle")
@@ -92,7 +94,7 @@ def rosette(ax, trajectory, stop_angle_deg=None, iad=False, title=""):
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("sideslip $\\beta_{nr}$ [deg]")
     ax.set_ylabel("angle of attack $\\alpha_{nr}$ [deg]")
-    ax.legend(fontsize="small", loc="upper right")
+    ax.legend(fontsize="small", loc="best")
     ax.set_title(title)
     return ax
 
@@ -104,7 +106,8 @@ def total_alpha_history(ax, trajectory, stop_angle_deg=None, title=""):
             label="aeroshell $\\alpha_T$", gid="total-alpha")
     ax.plot(trajectory.time_s, trajectory["total_alpha_iad_deg"], lw=1.0, ls="--",
             label="IAD $\\alpha_T'$", gid="total-alpha-iad")
-    if _in_view(stop_angle_deg, trajectory["total_alpha_deg"], ax):
+    both = np.concatenate([trajectory["total_alpha_deg"], trajectory["total_alpha_iad_deg"]])
+    if _in_view(stop_angle_deg, both, ax):
         ax.axhline(stop_angle_deg, color="0.75", lw=0.8, ls=":",
                    label=f"stop at {stop_angle_deg:g} deg", gid="stop-line")
     ax.set_ylim(bottom=0.0)
