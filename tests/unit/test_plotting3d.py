@@ -19,6 +19,7 @@ from iadsim.cli import main, simulate_cmd  # noqa: E402
 from iadsim.constants import DEG  # noqa: E402
 from iadsim.reproduce import figures, report3d  # noqa: E402
 from iadsim.simulate import simulate  # noqa: E402
+from iadsim.sweep.spec import SweepSpec  # noqa: E402
 
 KAPPA_HAT, ETA_HAT = 3.0, 1.0
 
@@ -249,6 +250,16 @@ def test_report_draws_re_simulated_cases_of_a_three_d_sweep(tmp_path, monkeypatc
                             "constant-velocity", KAPPA_HAT, ETA_HAT).case))
     assert report3d.case_figures(xr.Dataset(attrs={"spec": "3d"}), tmp_path) == []
     assert report3d.case_figures(xr.Dataset(), tmp_path) == []  # no spec recorded
+
+
+def test_a_planar_sweep_spec_has_no_three_d_cases(tmp_path):
+    spec = SweepSpec.of_preset("constant-velocity", {"vehicle.cmq": "stable",
+                                                     "interface.kappa_hat": KAPPA_HAT,
+                                                     "interface.eta_hat": ETA_HAT})
+    assert not report3d.has_three_d_cases(spec)
+    dataset = xr.Dataset(attrs={"spec_json": spec.to_json()})
+    assert report3d.sweep_spec(dataset).content_hash() == spec.content_hash()
+    assert report3d.case_figures(dataset, tmp_path) == []
 
 
 def test_representative_cases_of_a_motion_axis_are_three_d():
