@@ -14,6 +14,8 @@ locked (phi_x = 0) unless ``vehicle.interface.twist_free``; a locked hinge
 are -kappa phi_bend - eta dphi_bend/dt (isotropic in bending), and the twist spring's on
 phi_x.
 
+Gravity and the position kinematics are the planet's (:mod:`iadsim.planet`).
+
 The generalised accelerations come from Kane's equations, M(phi) a = f, with the
 generalised speeds s = (v_C, omega, dphi/dt): M is the kinetic-energy matrix
 sum_k m_k A_k^T A_k + W_k^T I_k W_k of the partial velocities A_k (of each body's centre
@@ -29,6 +31,7 @@ import numpy as np
 from iadsim import rotations as rot
 from iadsim import scalar_math
 from iadsim.aero.axisymmetric import axisymmetric_load, body_flow
+from iadsim.planet import FlatPlanet
 from iadsim.vehicle import Body, Vehicle
 
 STATE_NAMES_3D = (
@@ -149,6 +152,11 @@ class EquationsOfMotion3D:
     state_names = STATE_NAMES_3D
     altitude_index = ALTITUDE
 
+    @property
+    def planet(self) -> FlatPlanet:
+        """The planet (:mod:`iadsim.planet`): gravity and the position kinematics."""
+        return FlatPlanet(self.gravity_m_s2)
+
     def mach(self, y, xp=np):
         """Flight Mach number at C (the Mach stop)."""
         return self.flow(y, xp).mach
@@ -183,8 +191,7 @@ class EquationsOfMotion3D:
         on = 1.0 if self.virtual_thrust else 0.0
         thrust = rot.scale(on, drag_cancelling_thrust(force, k.velocity))
         iad_thrust = rot.scale(on, drag_cancelling_thrust(iad_force, k.velocity))
-        g = self.gravity_m_s2
-        gravity = (g * k.attitude[2][0], g * k.attitude[2][1], g * k.attitude[2][2])
+        gravity = rot.transpose_matvec(k.attitude, self.planet.gravity(_vec(y, POSITION)))
         phi, rate = k.hinge, k.hinge_rates
         hinge = (-joint.twist_kappa_nm_per_rad * phi[0] - joint.twist_eta_nms_per_rad * rate[0],
                  -joint.kappa_nm_per_rad * phi[1] - joint.eta_nms_per_rad * rate[1],
@@ -263,14 +270,15 @@ class EquationsOfMotion3D:
         accelerations = self.accelerations(y, xp)
         k = kinematics(self.vehicle, y)
         quaternion_rate = rot.quaternion_rate(_vec(y, QUATERNION), k.rates)
-        inertial = rot.matvec(k.attitude, k.velocity)
-        hinge_rates = k.hinge_rates if not self.vehicle.rigid else rot.scale(0.0, k.hinge_rates)
-        return xp.stack([*accelerations, *quaternion_rate, *hinge_rates,
-                         inertial[0], inertial[1], -inertial[2], k.rates[0]])
+        position_rate = self.planet.position_rate(_vec(y, POSITION),
+                                                  rot.matvec(k.attitude, k.velocity))
+        return xp.stack([*accelerations, *quaternion_rate, *k.hinge_rates, *position_rate,
+                         k.rates[0]])
 
 
 def mechanical_energy_3d(vehicle: Vehicle, y, gravity_m_s2: float = 0.0):
-    """Kinetic + spring + gravitational potential energy of the pair [J]."""
+    """Kinetic + spring + gravitational potential energy of the pair over a flat planet
+    [J]."""
     k = kinematics(vehicle, y)
     shell, iad, joint = vehicle.aeroshell, vehicle.iad, vehicle.interface
     v_s = rot.add(k.velocity, rot.cross(k.rates, k.shell_cm))
@@ -281,9 +289,11 @@ def mechanical_energy_3d(vehicle: Vehicle, y, gravity_m_s2: float = 0.0):
     phi = k.hinge
     spring = 0.5 * (joint.kappa_nm_per_rad * (phi[1] ** 2 + phi[2] ** 2)
                     + joint.twist_kappa_nm_per_rad * phi[0] ** 2)
-    heights = [-rot.matvec(k.attitude, r)[2] for r in (k.shell_cm, k.iad_cm)]
-    potential = gravity_m_s2 * (vehicle.mass_kg * y[ALTITUDE] + shell.mass_kg * heights[0]
-                                + iad.mass_kg * heights[1])
+    planet = FlatPlanet(gravity_m_s2)
+    position = _vec(y, POSITION)
+    heights = [planet.height(position, rot.matvec(k.attitude, r))
+               for r in (k.shell_cm, k.iad_cm)]
+    potential = gravity_m_s2 * (shell.mass_kg * heights[0] + iad.mass_kg * heights[1])
     return kinetic + spring + potential
 
 
