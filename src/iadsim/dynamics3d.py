@@ -80,6 +80,8 @@ class Kinematics(NamedTuple):
     shell_cm: tuple  # r of the aeroshell CM from C
     iad_cm: tuple  # r of the IAD CM from C
     attitude: tuple  # rows of R_NB
+    hinge_rotation: rot.RotationVector  # phi with its series
+    iad_inertia: tuple  # rows of the IAD's inertia about its CM, in aeroshell axes
 
 
 def kinematics(vehicle: Vehicle, y) -> Kinematics:
@@ -88,17 +90,24 @@ def kinematics(vehicle: Vehicle, y) -> Kinematics:
     if vehicle.rigid:  # a locked hinge does not move, whatever the state's hinge rates
         phi_rate = rot.scale(0.0, phi_rate)
     omega = _vec(y, RATES)
+    hinge = rot.rotation_vector(phi)
+    r_ib = rot.rotation_rows(hinge)
+    own = (iad.roll_inertia_kg_m2, iad.inertia_kg_m2, iad.inertia_kg_m2)
+    iad_inertia = tuple(tuple(r_ib[0][j] * own[0] * r_ib[0][n] + r_ib[1][j] * own[1] * r_ib[1][n]
+                              + r_ib[2][j] * own[2] * r_ib[2][n] for n in range(3))
+                        for j in range(3))  # R_BI diag(I') R_IB
     return Kinematics(
         velocity=_vec(y, VELOCITY), rates=omega, hinge=phi, hinge_rates=phi_rate,
-        iad_rates=rot.sub(omega, rot.right_jacobian(phi, phi_rate)),
+        iad_rates=rot.sub(omega, rot.right_jacobian_of(hinge, phi_rate)),
         shell_cm=(shell.x_cm_m, shell.y_cm_m, shell.z_cm_m),
-        iad_cm=rot.rotate_back_by_vector(phi, (iad.x_cm_m, iad.y_cm_m, iad.z_cm_m)),
-        attitude=rot.quaternion_matrix(_vec(y, QUATERNION)))
+        iad_cm=rot.rotate_back(hinge, (iad.x_cm_m, iad.y_cm_m, iad.z_cm_m)),
+        attitude=rot.quaternion_matrix(_vec(y, QUATERNION)), hinge_rotation=hinge,
+        iad_inertia=iad_inertia)
 
 
 def partial_velocities(vehicle: Vehicle, k: Kinematics):
     """Columns (one per generalised speed) of A_s, W_s, A_i, W_i; ``None`` is zero."""
-    hinge_columns = [rot.neg(rot.right_jacobian(k.hinge, e)) for e in _E]
+    hinge_columns = [rot.neg(rot.right_jacobian_of(k.hinge_rotation, e)) for e in _E]
     a_s = list(_E) + [rot.cross(e, k.shell_cm) for e in _E] + [None] * 3
     w_s = [None] * 3 + list(_E) + [None] * 3
     w_i = [None] * 3 + list(_E) + hinge_columns
@@ -107,10 +116,9 @@ def partial_velocities(vehicle: Vehicle, k: Kinematics):
     return a_s, w_s, a_i, w_i
 
 
-def iad_inertia_times(vehicle: Vehicle, phi, w):
+def iad_inertia_times(k: Kinematics, w):
     """I' w with the IAD's inertia in aeroshell axes: R_BI I' R_IB w."""
-    return rot.rotate_back_by_vector(phi, inertia_times(vehicle.iad,
-                                                        rot.rotate_by_vector(phi, w)))
+    return rot.matvec(k.iad_inertia, w)
 
 
 class Loads3D(NamedTuple):
@@ -182,11 +190,11 @@ class EquationsOfMotion3D:
         shell_flow = body_flow(shell.aero, k.velocity, k.rates, flow.speed_m_s,
                                flow.density_kg_m3, flow.mach, xp)
         force, moment = axisymmetric_load(shell, shell_flow, k.rates, xp)
-        iad_velocity = rot.rotate_by_vector(k.hinge, k.velocity)
-        iad_rates = rot.rotate_by_vector(k.hinge, k.iad_rates)
+        iad_velocity = rot.rotate(k.hinge_rotation, k.velocity)
+        iad_rates = rot.rotate(k.hinge_rotation, k.iad_rates)
         iad_flow = body_flow(iad.aero, iad_velocity, iad_rates, flow.speed_m_s,
                              flow.density_kg_m3, flow.mach, xp)
-        iad_force, iad_moment = (rot.rotate_back_by_vector(k.hinge, part) for part in
+        iad_force, iad_moment = (rot.rotate_back(k.hinge_rotation, part) for part in
                                  axisymmetric_load(iad, iad_flow, iad_rates, xp))
         on = 1.0 if self.virtual_thrust else 0.0
         thrust = rot.scale(on, drag_cancelling_thrust(force, k.velocity))
@@ -203,7 +211,7 @@ class EquationsOfMotion3D:
         """The velocity-dependent parts of each body's accelerations (a = A s' + rem):
         (rem_a_s, rem_alpha_s, rem_a_i, rem_alpha_i), in aeroshell axes."""
         omega, omega_i, r_s, r_i = k.rates, k.iad_rates, k.shell_cm, k.iad_cm
-        jr_rate = rot.right_jacobian_rate(k.hinge, k.hinge_rates)
+        jr_rate = rot.right_jacobian_rate_of(k.hinge_rotation, k.hinge_rates)
         rem_a_s = rot.add(rot.cross(omega, k.velocity),
                           rot.cross(omega, rot.cross(omega, r_s)))
         rem_alpha_i = rot.sub(rot.cross(omega, omega_i), jr_rate)
@@ -223,15 +231,19 @@ class EquationsOfMotion3D:
         free = free_speeds(vehicle)
         m_s, m_i = shell.mass_kg, iad.mass_kg
         i_w_s = [None if w is None else inertia_times(shell, w) for w in w_s]
-        i_w_i = [None if w is None else iad_inertia_times(vehicle, k.hinge, w) for w in w_i]
-        matrix = [[m_s * rot.dot(a_s[j], a_s[n]) + rot.dot(w_s[j], i_w_s[n])
-                   + m_i * rot.dot(a_i[j], a_i[n]) + rot.dot(w_i[j], i_w_i[n])
-                   for n in free] for j in free]
+        i_w_i = [None if w is None else iad_inertia_times(k, w) for w in w_i]
+        size = len(free)
+        matrix = [[None] * size for _ in range(size)]
+        for row, j in enumerate(free):  # symmetric: the upper triangle, mirrored
+            for col in range(row, size):
+                n = free[col]
+                matrix[row][col] = matrix[col][row] = (
+                    m_s * rot.dot(a_s[j], a_s[n]) + rot.dot(w_s[j], i_w_s[n])
+                    + m_i * rot.dot(a_i[j], a_i[n]) + rot.dot(w_i[j], i_w_i[n]))
         rem_a_s, _, rem_a_i, rem_alpha_i = self.inertia_remainders(k)
         gyro_s = rot.cross(k.rates, inertia_times(shell, k.rates))
-        gyro_i = rot.add(iad_inertia_times(vehicle, k.hinge, rem_alpha_i),
-                         rot.cross(k.iad_rates, iad_inertia_times(vehicle, k.hinge,
-                                                                  k.iad_rates)))
+        gyro_i = rot.add(iad_inertia_times(k, rem_alpha_i),
+                         rot.cross(k.iad_rates, iad_inertia_times(k, k.iad_rates)))
         at_c = rot.add(loads.aero_force, loads.iad_aero_force, loads.thrust_force,
                        loads.iad_thrust_force)
         inertia_s = rot.sub(rot.scale(m_s, loads.gravity), rot.scale(m_s, rem_a_s))
@@ -247,7 +259,11 @@ class EquationsOfMotion3D:
 
     def accelerations(self, y, xp=np):
         """ds/dt of all nine generalised speeds (zero for the locked ones)."""
-        matrix, forces, free, _, _ = self.system(y, xp)
+        return self._solve(y, xp)[0]
+
+    def _solve(self, y, xp=np):
+        """(ds/dt, the kinematics) at state ``y``."""
+        matrix, forces, free, k, _ = self.system(y, xp)
         zero = 0.0 * y[0]
         matrix = xp.asarray([[entry + zero for entry in row] for row in matrix])
         rhs = xp.stack([f + zero for f in forces])
@@ -259,7 +275,7 @@ class EquationsOfMotion3D:
         values = [zero] * 9
         for index, j in enumerate(free):
             values[j] = solution[index]
-        return values
+        return values, k
 
     def one_state(self, t, y):
         """dy/dt at one state on Python floats (:mod:`iadsim.scalar_math`)."""
@@ -267,8 +283,7 @@ class EquationsOfMotion3D:
 
     def __call__(self, t, y, xp=np):
         """dy/dt for state ``y`` (time does not enter explicitly)."""
-        accelerations = self.accelerations(y, xp)
-        k = kinematics(self.vehicle, y)
+        accelerations, k = self._solve(y, xp)
         quaternion_rate = rot.quaternion_rate(_vec(y, QUATERNION), k.rates)
         position_rate = self.planet.position_rate(_vec(y, POSITION),
                                                   rot.matvec(k.attitude, k.velocity))
@@ -285,7 +300,7 @@ def mechanical_energy_3d(vehicle: Vehicle, y, gravity_m_s2: float = 0.0):
     v_i = rot.add(k.velocity, rot.cross(k.iad_rates, k.iad_cm))
     kinetic = 0.5 * (shell.mass_kg * rot.dot(v_s, v_s) + iad.mass_kg * rot.dot(v_i, v_i)
                      + rot.dot(k.rates, inertia_times(shell, k.rates))
-                     + rot.dot(k.iad_rates, iad_inertia_times(vehicle, k.hinge, k.iad_rates)))
+                     + rot.dot(k.iad_rates, iad_inertia_times(k, k.iad_rates)))
     phi = k.hinge
     spring = 0.5 * (joint.kappa_nm_per_rad * (phi[1] ** 2 + phi[2] ** 2)
                     + joint.twist_kappa_nm_per_rad * phi[0] ** 2)
@@ -305,7 +320,7 @@ def angular_momentum_3d(vehicle: Vehicle, y):
     total = (0.0, 0.0, 0.0)
     for body, r, omega, spin in (
             (shell, k.shell_cm, k.rates, inertia_times(shell, k.rates)),
-            (iad, k.iad_cm, k.iad_rates, iad_inertia_times(vehicle, k.hinge, k.iad_rates))):
+            (iad, k.iad_cm, k.iad_rates, iad_inertia_times(k, k.iad_rates))):
         position = rot.add(c, rot.matvec(k.attitude, r))
         velocity = rot.matvec(k.attitude, rot.add(k.velocity, rot.cross(omega, r)))
         total = rot.add(total, rot.scale(body.mass_kg, rot.cross(position, velocity)),

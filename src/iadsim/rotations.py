@@ -12,6 +12,7 @@ with respect to the IAD I is the rotation vector phi, R_IB = exp([phi]x).
 """
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -29,8 +30,11 @@ def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def add(*vectors):
-    return tuple(sum(v[i] for v in vectors) for i in range(3))
+def add(a, b, *more):
+    x, y, z = a[0] + b[0], a[1] + b[1], a[2] + b[2]
+    for c in more:
+        x, y, z = x + c[0], y + c[1], z + c[2]
+    return (x, y, z)
 
 
 def sub(a, b):
@@ -116,32 +120,78 @@ def _series(s, coefficients):
     return value
 
 
-def rotate_by_vector(phi, x):
-    """exp([phi]x) x = x + sinc(t) phi x x + (1 - cos t)/t^2 phi x (phi x x), t = |phi|."""
+class RotationVector(NamedTuple):
+    """A rotation vector phi with the series of :data:`_SINC`, A, B, A', B' at s = |phi|^2,
+    evaluated once for every product below."""
+
+    phi: tuple
+    sinc: object  # sin t / t
+    a: object  # (1 - cos t) / t^2
+    b: object  # (t - sin t) / t^3
+    da: object  # dA/ds
+    db: object  # dB/ds
+
+
+def rotation_vector(phi) -> RotationVector:
     s = dot(phi, phi)
-    first = cross(phi, x)
-    return add(x, scale(_series(s, _SINC), first), scale(_series(s, _A), cross(phi, first)))
+    return RotationVector(phi, _series(s, _SINC), _series(s, _A), _series(s, _B),
+                          _series(s, _DA), _series(s, _DB))
+
+
+def rotate(rv: RotationVector, x):
+    """exp([phi]x) x = x + sinc(t) phi x x + (1 - cos t)/t^2 phi x (phi x x), t = |phi|."""
+    first = cross(rv.phi, x)
+    return add(x, scale(rv.sinc, first), scale(rv.a, cross(rv.phi, first)))
+
+
+def rotate_back(rv: RotationVector, x):
+    """exp(-[phi]x) x, the inverse rotation of :func:`rotate`."""
+    first = cross(rv.phi, x)
+    return add(x, scale(-rv.sinc, first), scale(rv.a, cross(rv.phi, first)))
+
+
+def rotation_rows(rv: RotationVector):
+    """Rows of exp([phi]x) = I + sinc [phi]x + A (phi phi^T - |phi|^2 I)."""
+    x, y, z = rv.phi
+    s = x * x + y * y + z * z
+    c, a = rv.sinc, rv.a
+    return ((1.0 + a * (x * x - s), -c * z + a * x * y, c * y + a * x * z),
+            (c * z + a * x * y, 1.0 + a * (y * y - s), -c * x + a * y * z),
+            (-c * y + a * x * z, c * x + a * y * z, 1.0 + a * (z * z - s)))
+
+
+def right_jacobian_of(rv: RotationVector, x):
+    """J_r(phi) x = x - A phi x x + B phi x (phi x x), A = (1 - cos t)/t^2,
+    B = (t - sin t)/t^3: the body rate of exp([phi]x) is J_r(phi) dphi/dt."""
+    first = cross(rv.phi, x)
+    return add(x, scale(-rv.a, first), scale(rv.b, cross(rv.phi, first)))
+
+
+def right_jacobian_rate_of(rv: RotationVector, phi_rate):
+    """(d J_r / dt) dphi/dt = -A' s' (phi x phi') + B' s' phi x (phi x phi')
+    + B phi' x (phi x phi'), with s = |phi|^2 and s' = 2 phi . phi'."""
+    phi = rv.phi
+    s_rate = 2.0 * dot(phi, phi_rate)
+    first = cross(phi, phi_rate)
+    return add(scale(-rv.da * s_rate, first), scale(rv.db * s_rate, cross(phi, first)),
+               scale(rv.b, cross(phi_rate, first)))
+
+
+def rotate_by_vector(phi, x):
+    """exp([phi]x) x for a rotation vector given as a tuple."""
+    return rotate(rotation_vector(phi), x)
 
 
 def rotate_back_by_vector(phi, x):
-    """exp(-[phi]x) x, the inverse rotation of :func:`rotate_by_vector`."""
-    return rotate_by_vector(neg(phi), x)
+    """exp(-[phi]x) x for a rotation vector given as a tuple."""
+    return rotate_back(rotation_vector(phi), x)
 
 
 def right_jacobian(phi, x):
-    """J_r(phi) x = x - A phi x x + B phi x (phi x x), A = (1 - cos t)/t^2,
-    B = (t - sin t)/t^3: the body rate of exp([phi]x) is J_r(phi) dphi/dt."""
-    s = dot(phi, phi)
-    first = cross(phi, x)
-    return add(x, scale(-_series(s, _A), first), scale(_series(s, _B), cross(phi, first)))
+    """J_r(phi) x (:func:`right_jacobian_of`) for a rotation vector given as a tuple."""
+    return right_jacobian_of(rotation_vector(phi), x)
 
 
 def right_jacobian_rate(phi, phi_rate):
-    """(d J_r / dt) dphi/dt = -A' s' (phi x phi') + B' s' phi x (phi x phi')
-    + B phi' x (phi x phi'), with s = |phi|^2 and s' = 2 phi . phi'."""
-    s = dot(phi, phi)
-    s_rate = 2.0 * dot(phi, phi_rate)
-    first = cross(phi, phi_rate)
-    return add(scale(-_series(s, _DA) * s_rate, first),
-               scale(_series(s, _DB) * s_rate, cross(phi, first)),
-               scale(_series(s, _B), cross(phi_rate, first)))
+    """(d J_r / dt) dphi/dt (:func:`right_jacobian_rate_of`) for a tuple."""
+    return right_jacobian_rate_of(rotation_vector(phi), phi_rate)
