@@ -181,7 +181,8 @@ def _pair(case_name, kappa_hat, eta_hat=1.0, cmq="stable", **initial):
     return scenario, three_d(scenario.vehicle), case3
 
 
-PLANAR_OPTIONS = SolverOptions()  # the default LSODA, rtol 1e-8: the integrators differ by < 1e-6 deg
+#: The default LSODA at rtol 1e-8: the two models differ by below 1e-6 deg.
+PLANAR_OPTIONS = SolverOptions()
 
 
 @pytest.mark.parametrize("case_name", ["constant-velocity", "free-flight"])
