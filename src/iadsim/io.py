@@ -3,6 +3,12 @@
 A CSV starts with ``# iadsim-metadata: {json}`` comment lines (config, version, solver,
 status); readers that skip ``#`` lines (numpy, pandas ``comment="#"``) see a plain table.
 
+A 3-D run (``case.motion = "3d"``) has its own series: :data:`CSV_COLUMNS_3D` first, then
+the rest of :data:`iadsim.outputs3d.DERIVED_3D` and the 20 states
+(:data:`STATE_UNITS_3D`), each with its units in a NetCDF file.  It has no growth rate: the
+envelope fit reads a planar oscillation of alpha through zero, which a 3-D motion (an
+epicycle of alpha and beta, whose total angle stays positive) is not.
+
 The envelope's growth rate (:class:`iadsim.analysis.growth.EnvelopeGrowth`, one row per
 two-cycle window), when given, goes into a NetCDF file on its own dimension
 ``window_time_s`` (:data:`GROWTH_VARIABLES`), or beside a CSV file into ``NAME.growth.csv``
@@ -20,7 +26,7 @@ import xarray as xr
 from iadsim import __version__
 from iadsim.dynamics import STATE_NAMES
 from iadsim.errors import InputError
-from iadsim.trajectory import DERIVED, Trajectory
+from iadsim.trajectory import DERIVED, Trajectory, derived_units
 
 #: Leading CSV columns in this order (the contract of docs/user-guide.md); every other
 #: series follows, each once.
@@ -30,6 +36,34 @@ METADATA_PREFIX = "# iadsim-metadata: "
 STATE_UNITS = {"u_m_s": "m/s", "w_m_s": "m/s", "q_rad_s": "rad/s", "q_iad_rad_s": "rad/s",
                "theta_rad": "rad", "theta_iad_rad": "rad", "altitude_m": "m", "downrange_m": "m"}
 SUFFIXES = (".csv", ".nc")
+#: Leading CSV columns of a 3-D run, in this order (docs/user-guide.md).
+CSV_COLUMNS_3D = ("time_s", "alpha_deg", "beta_deg", "total_alpha_deg", "alpha_iad_deg",
+                  "delta_theta_deg", "delta_psi_deg", "p_rate_deg_s", "q_rate_deg_s",
+                  "r_rate_deg_s", "mach", "altitude_m", "dynamic_pressure_pa")
+#: The states of a 3-D run (:data:`iadsim.dynamics3d.STATE_NAMES_3D`): units, long name.
+STATE_UNITS_3D = {
+    "u_m_s": ("m/s", "velocity of C along the aeroshell x axis"),
+    "v_m_s": ("m/s", "velocity of C along the aeroshell y axis"),
+    "w_m_s": ("m/s", "velocity of C along the aeroshell z axis"),
+    "p_rad_s": ("rad/s", "aeroshell roll rate"),
+    "q_rad_s": ("rad/s", "aeroshell pitch rate"),
+    "r_rad_s": ("rad/s", "aeroshell yaw rate"),
+    "twist_rate_rad_s": ("rad/s", "rate of the hinge rotation vector, twist (x) component"),
+    "delta_theta_rate_rad_s": ("rad/s", "rate of the hinge rotation vector, pitch (y) "
+                               "component"),
+    "delta_psi_rate_rad_s": ("rad/s", "rate of the hinge rotation vector, yaw (z) component"),
+    "quat_0": ("1", "attitude quaternion body to inertial, scalar part"),
+    "quat_1": ("1", "attitude quaternion body to inertial, x part"),
+    "quat_2": ("1", "attitude quaternion body to inertial, y part"),
+    "quat_3": ("1", "attitude quaternion body to inertial, z part"),
+    "twist_rad": ("rad", "hinge rotation vector, twist (x) component"),
+    "delta_theta_rad": ("rad", "hinge rotation vector, pitch (y) component"),
+    "delta_psi_rad": ("rad", "hinge rotation vector, yaw (z) component"),
+    "downrange_m": ("m", "downrange distance"),
+    "crossrange_m": ("m", "crossrange distance"),
+    "altitude_m": ("m", "altitude"),
+    "roll_nr_rad": ("rad", "roll angle of the body from the non-rolling frame"),
+}
 
 #: The growth-rate series: name -> (EnvelopeGrowth attribute, units, long name), on the
 #: dimension (and CSV first column) ``window_time_s``, the window's centre.
@@ -66,20 +100,33 @@ def trajectory_metadata(trajectory: Trajectory, config_toml: str = "") -> dict:
 
 
 def _columns(trajectory: Trajectory) -> list[str]:
-    rest = [name for name in DERIVED if name not in CSV_COLUMNS]
-    states = [name for name in STATE_NAMES if name not in CSV_COLUMNS and name not in DERIVED]
-    return list(CSV_COLUMNS) + rest + states  # each series once (downrange_m is both)
+    if trajectory.three_d:
+        leading, derived, state_names = CSV_COLUMNS_3D, derived_units(
+            trajectory.state_names), trajectory.state_names
+    else:
+        leading, derived, state_names = CSV_COLUMNS, DERIVED, STATE_NAMES
+    rest = [name for name in derived if name not in leading]
+    states = [name for name in state_names if name not in leading and name not in derived]
+    return list(leading) + rest + states  # each series once (downrange_m is both)
+
+
+def _units(trajectory: Trajectory, name: str) -> tuple[str, str]:
+    """(units, long name) of a series of ``trajectory``."""
+    if trajectory.three_d:
+        return derived_units(trajectory.state_names).get(name) or STATE_UNITS_3D.get(
+            name, ("", f"state {name}"))
+    return DERIVED.get(name, (STATE_UNITS.get(name, ""), f"state {name}"))
 
 
 def trajectory_to_dataset(trajectory: Trajectory, config_toml: str = "",
                           growth=None) -> xr.Dataset:
-    """Every series on a ``time_s`` dimension, with units and long names as attributes;
-    with ``growth`` (an :class:`iadsim.analysis.growth.EnvelopeGrowth`, read by the
+    """Every series on a ``time_s`` dimension, with units and long names as attributes
+    (a 3-D run's :func:`_columns`); with ``growth`` (an :class:`iadsim.analysis.growth.EnvelopeGrowth`, read by the
     attribute names of :data:`GROWTH_VARIABLES`: files sit below the analysis), its windows
     on a ``window_time_s`` dimension."""
     data = {}
     for name in _columns(trajectory)[1:]:
-        units, long_name = DERIVED.get(name, (STATE_UNITS.get(name, ""), f"state {name}"))
+        units, long_name = _units(trajectory, name)
         data[name] = ("time_s", np.asarray(trajectory[name]),
                       {"units": units, "long_name": long_name})
     coords = {"time_s": ("time_s", trajectory.time_s, {"units": "s", "long_name": "time"})}

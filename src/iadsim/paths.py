@@ -12,6 +12,8 @@ Paths that are not leaves of the explicit tables but are still valid:
 
 - ``interface.kappa_hat``, ``interface.eta_hat``, ``interface.kappa_nm_per_rad``,
   ``interface.eta_nms_per_rad`` (the interface may come from the axes alone);
+- ``interface.twist_kappa_nm_per_rad``, ``interface.twist_eta_nms_per_rad`` (the 3-D
+  model's twist spring-damper: setting either frees the twist);
 - ``environment.preset`` (a list of environment presets: the whole section is replaced).
 """
 
@@ -20,11 +22,14 @@ from __future__ import annotations
 import copy
 import dataclasses
 import difflib
+import math
 
 from iadsim import config, presets
+from iadsim.case import MOTIONS
 from iadsim.config.aero import (
     LINEAR_OPTIONAL_KEYS,
     REFERENCE_KEY,
+    ROLL_DAMPING_KEY,
     aero_to_table,
     geometry_from_table,
     geometry_to_table,
@@ -36,13 +41,22 @@ INTERFACE_PATHS = ("interface.kappa_hat", "interface.eta_hat", "interface.kappa_
                    "interface.eta_nms_per_rad")
 HAT_PATHS = INTERFACE_PATHS[:2]
 DIMENSIONAL_PATHS = INTERFACE_PATHS[2:]
+#: The twist spring-damper of the 3-D model (either frees the twist).
+TWIST_PATHS = tuple(f"interface.{key}" for key in config.TWIST_KEYS)
 #: Paths whose values are names, with the names allowed.
-CATEGORICAL = {"environment.preset": presets.ENVIRONMENTS}
+CATEGORICAL = {"environment.preset": presets.ENVIRONMENTS, "case.motion": MOTIONS}
 
 
 def _fields(obj, skip=()) -> dict:
-    return {f.name: ("none" if getattr(obj, f.name) is None else getattr(obj, f.name))
-            for f in dataclasses.fields(obj) if f.name not in skip}
+    """A dataclass's fields as TOML values: None as "none"; a NaN ("not given", a body's
+    roll inertia) is left out, as it is in a file."""
+    out = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if f.name in skip or (isinstance(value, float) and math.isnan(value)):
+            continue
+        out[f.name] = "none" if value is None else value
+    return out
 
 
 def vehicle_preset_tables(name: str) -> dict:
@@ -123,9 +137,12 @@ def explicit_tables(tables: dict) -> dict:
 
 def _explicit_aero(aero: dict, body: str) -> dict:
     """An aero table with its optional values written out (the moment reference point,
-    the linear model's C_NQ) and a Newtonian geometry preset written out as a table."""
+    the roll damping, the linear model's C_NQ) and a Newtonian geometry preset written out
+    as a table."""
+    if isinstance(aero, dict) and aero.get("model") == "paper":
+        aero = {ROLL_DAMPING_KEY: 0.0, **aero}
     if isinstance(aero, dict) and aero.get("model") in ("linear", "newtonian", "table"):
-        defaults = {REFERENCE_KEY: 0.0}
+        defaults = {REFERENCE_KEY: 0.0, ROLL_DAMPING_KEY: 0.0}
         if aero["model"] == "linear":
             defaults.update(dict.fromkeys(LINEAR_OPTIONAL_KEYS, 0.0))
         aero = {**defaults, **aero}
@@ -168,7 +185,7 @@ def catalogue(explicit: dict) -> dict:
             out[path] = "number"
         elif isinstance(value, str):
             out[path] = "name"
-    out.update({path: "number" for path in INTERFACE_PATHS})
+    out.update({path: "number" for path in INTERFACE_PATHS + TWIST_PATHS})
     out.update({path: "name" for path in CATEGORICAL})
     return out
 
@@ -216,17 +233,18 @@ def apply(explicit: dict, values: dict) -> dict:
     return tables
 
 
-__all__ = ["CATEGORICAL", "DIMENSIONAL_PATHS", "HAT_PATHS", "INTERFACE_PATHS", "apply",
-           "catalogue", "check_path", "explicit_tables", "leaves", "overlay"]
+__all__ = ["CATEGORICAL", "DIMENSIONAL_PATHS", "HAT_PATHS", "INTERFACE_PATHS", "TWIST_PATHS",
+           "apply", "catalogue", "check_path", "explicit_tables", "leaves", "overlay"]
 
 
 def preset_tables(case_name: str = "free-flight", kappa_hat: float = 3.0,
-                  eta_hat: float = 2.0, cmq: str = "neutral") -> dict:
+                  eta_hat: float = 2.0, cmq: str = "neutral", motion: str = "planar") -> dict:
     """A complete, explicit config (every physical value written out) for the paper setup:
     the presets expanded by :func:`explicit_tables` (aero tables carry Table
-    2's stable C_mQ; the ``cmq`` setting applies it on load)."""
-    tables = explicit_tables({"case": {"preset": case_name},
-                                    "vehicle": {"preset": "paper", "cmq": cmq}})
+    2's stable C_mQ; the ``cmq`` setting applies it on load), flown by the ``motion``
+    model ("planar" or "3d")."""
+    tables = explicit_tables({"case": {"preset": case_name, "motion": motion},
+                              "vehicle": {"preset": "paper", "cmq": cmq}})
     solver = SolverOptions()
     return {"vehicle": tables["vehicle"],
             "interface": {"kappa_hat": kappa_hat, "eta_hat": eta_hat},

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from iadsim.dynamics import STATE_NAMES
 from iadsim.provenance import inputs_digest
 from iadsim.trajectory import Trajectory
 
@@ -66,13 +67,15 @@ def load(path: Path) -> Trajectory | None:
             derived = {name[len("derived."):]: data[name] for name in data.files
                        if name.startswith("derived.")}
             return Trajectory(time_s=data["time_s"], states=data["states"], derived=derived,
+                              state_names=tuple(meta.get("state_names", STATE_NAMES)),
                               **{name: meta[name] for name in _FIELDS})
     except (OSError, ValueError, KeyError):  # a damaged entry: integrate again
         return None
 
 
 def save(path: Path, trajectory: Trajectory) -> None:
-    meta = json.dumps({name: getattr(trajectory, name) for name in _FIELDS})
+    meta = json.dumps({**{name: getattr(trajectory, name) for name in _FIELDS},
+                       "state_names": list(trajectory.state_names)})  # the motion model
     arrays = {"time_s": trajectory.time_s, "states": trajectory.states, "meta": np.array(meta),
               **{f"derived.{name}": np.asarray(values)
                  for name, values in trajectory.derived.items()}}

@@ -36,6 +36,10 @@ class LinearAero:
     moment_reference_x_m
         x of P in the body frame relative to C [m] (x forward, as ``Body.x_cm_m``); 0 is C.
         alpha is P's angle of attack, from P's velocity (docs/theory.md, "Loads").
+    clp_per_rad
+        Roll damping dC_l / d(p d / (2V)) [1/rad] (default 0; < 0 damps).  Read only by the
+        3-D model (:func:`iadsim.aero.optional.roll_damping`); the cmq setting leaves it as
+        it is.
 
     Notes
     -----
@@ -51,6 +55,7 @@ class LinearAero:
     cmq_alpha4_per_rad5: float = 0.0
     cnq_per_rad: float = 0.0
     moment_reference_x_m: float = 0.0
+    clp_per_rad: float = 0.0
 
     def __post_init__(self) -> None:
         checks.non_negative("ca_max", self.ca_max)
@@ -61,6 +66,7 @@ class LinearAero:
         checks.finite("cmq_alpha4_per_rad5", self.cmq_alpha4_per_rad5)
         checks.finite("cnq_per_rad", self.cnq_per_rad)
         checks.finite("moment_reference_x_m", self.moment_reference_x_m)
+        checks.finite("clp_per_rad", self.clp_per_rad)
 
     def coefficients(self, alpha_rad, mach, xp=np):
         c_a = self.ca_max * xp.cos(alpha_rad) ** 2

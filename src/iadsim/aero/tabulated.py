@@ -69,6 +69,10 @@ class TabulatedAero:
     moment_reference_x_m
         x of P in the body frame relative to C [m] (x forward, as ``Body.x_cm_m``); 0 is C
         (docs/theory.md, "Loads").
+    clp_per_rad
+        Roll damping dC_l / d(p d / (2V)) [1/rad], one constant (default 0; < 0 damps; an
+        axisymmetric body's Newtonian pressures give none, as they act through the axis).
+        Read only by the 3-D model (:func:`iadsim.aero.optional.roll_damping`).
 
     Notes
     -----
@@ -92,9 +96,11 @@ class TabulatedAero:
     reference_length_m: float | None = None
     source: dict | None = field(default=None, repr=False)
     moment_reference_x_m: float = 0.0
+    clp_per_rad: float = 0.0
 
     def __post_init__(self) -> None:
         checks.finite("moment_reference_x_m", self.moment_reference_x_m)
+        checks.finite("clp_per_rad", self.clp_per_rad)
         alpha = np.atleast_1d(np.asarray(self.alpha_deg, dtype=float))
         mach = np.atleast_1d(np.asarray(self.mach, dtype=float))
         for name, grid in (("alpha_deg", alpha), ("mach", mach)):
@@ -191,12 +197,12 @@ class TabulatedAero:
         """Children and static data for ``jax.tree_util.register_pytree_node_class``.
 
         The children are what evaluation reads (alpha grid, its inverse steps, the Hermite
-        cubics, the Mach grid, the moment reference point); a batch of same-shaped tables
+        cubics, the Mach grid, the moment reference point, the roll damping); a batch of same-shaped tables
         stacks along a leading axis.  Nothing here imports JAX: a compiled backend
         registers the class.
         """
         children = (self._alpha_rad, self._inverse_step, self._cubic, self.mach,
-                    self.moment_reference_x_m)
+                    self.moment_reference_x_m, self.clp_per_rad)
         return children, (self.has_cmq, self._cmq_is_zero)
 
     @classmethod
@@ -208,7 +214,7 @@ class TabulatedAero:
                      "reference_length_m", "source"):
             object.__setattr__(model, name, None)
         for name, value in zip(("_alpha_rad", "_inverse_step", "_cubic", "mach",
-                                "moment_reference_x_m"), children, strict=True):
+                                "moment_reference_x_m", "clp_per_rad"), children, strict=True):
             object.__setattr__(model, name, value)
         object.__setattr__(model, "has_cmq", static[0])
         object.__setattr__(model, "_cmq_is_zero", static[1])

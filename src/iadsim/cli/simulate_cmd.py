@@ -1,5 +1,9 @@
 """``iadsim simulate``: one case, written to CSV or NetCDF with the envelope's growth rate
-(in the NetCDF file, or ``NAME.growth.csv`` beside the CSV), and a one-line summary."""
+(in the NetCDF file, or ``NAME.growth.csv`` beside the CSV), and a one-line summary.
+
+A 3-D run (``case.motion = "3d"``) writes its own series (:mod:`iadsim.io`) and no growth
+rate (the envelope fit reads a planar alpha through zero), and adds a line with its final
+total angle of attack, sideslip and roll rate."""
 
 from pathlib import Path
 
@@ -35,14 +39,26 @@ def run(args) -> int:
     trajectory = simulate(run_config.vehicle, run_config.environment, run_config.case,
                           run_config.solver)
     growth = envelope_growth(trajectory.time_s, trajectory["alpha_deg"]) \
-        if trajectory.time_s.size >= 3 else None
+        if trajectory.time_s.size >= 3 and not trajectory.three_d else None
     path = io.write_trajectory(trajectory, args.output, run_config.to_toml(), growth)
     print(f"{trajectory.summary()}  [kappa_hat {run_config.kappa_hat:.4g}, eta_hat "
           f"{run_config.eta_hat:.4g}] -> {path}")
+    if trajectory.three_d and trajectory.time_s.size:
+        print(f"  {_three_d_line(trajectory)}")
     if growth is not None:
         print(f"  {_growth_line(growth)}"
               + (f" -> {io.growth_csv_path(path)}" if path.suffix == ".csv" else ""))
     return 0 if trajectory.ok else 1
+
+
+def _three_d_line(trajectory) -> str:
+    """The end of a 3-D run in one line: total angle of attack, sideslip, rates, bend."""
+    end = {name: float(trajectory[name][-1]) for name in (
+        "total_alpha_deg", "beta_deg", "p_rate_deg_s", "bend_deg")}
+    return (f"3-D at the end: total alpha {end['total_alpha_deg']:.3f} deg (largest "
+            f"{float(np.max(trajectory['total_alpha_deg'])):.3f}), beta "
+            f"{end['beta_deg']:+.3f} deg, roll rate {end['p_rate_deg_s']:+.3f} deg/s, bend "
+            f"{end['bend_deg']:.3f} deg")
 
 
 def _growth_line(growth) -> str:

@@ -7,6 +7,12 @@ its keys; without a preset every physical field must be given.  A missing ``[veh
 ``[environment]`` or ``[case]`` section means the paper preset of that section (the CLI says
 so in ``iadsim presets``); ``[interface]`` has no default.  Unknown keys, wrong types and
 non-physical values raise :class:`InputError` naming the field, the rule and the value.
+
+Values that only the 3-D model reads have defaults that keep a file's planar meaning:
+``case.motion`` ("planar"), the 3-D initial conditions of ``[case.initial]`` (0),
+``y_cm_m`` (0) and the twist spring-damper of ``[interface]`` (twist locked).  A body's
+``roll_inertia_kg_m2`` has none: a 3-D case without it is refused when the file is read
+(:func:`iadsim.dynamics.check_motion`), as is a planar case with a 3-D value.
 """
 
 import copy
@@ -22,8 +28,9 @@ import tomli_w
 
 from iadsim import atmosphere, checks, nondim, presets
 from iadsim.aero.linear import CMQ_SETTINGS
-from iadsim.case import Case, InitialState
+from iadsim.case import THREE_D_INITIAL, Case, InitialState
 from iadsim.config.aero import aero_from_table
+from iadsim.dynamics import check_motion
 from iadsim.environment import Environment
 from iadsim.errors import InputError
 from iadsim.solver_options import SolverOptions
@@ -34,8 +41,14 @@ SECTIONS = ("vehicle", "interface", "environment", "case", "solver")
 #: reads past them, so the same file serves ``iadsim simulate`` and that task.
 TASK_SECTIONS = ("sweep", "montecarlo")
 BODY_FIELDS = ("mass_kg", "inertia_kg_m2", "x_cm_m", "z_cm_m", "reference_area_m2",
-               "reference_length_m")
-INTERFACE_KEYS = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad")
+               "reference_length_m", "roll_inertia_kg_m2", "y_cm_m")
+#: Body fields that may be left out without a preset: the 3-D model's (the roll inertia is
+#: then "not given", which a 3-D case refuses; the lateral CM offset is 0).
+BODY_OPTIONAL = ("roll_inertia_kg_m2", "y_cm_m")
+#: The twist spring-damper of the 3-D model (dimensional only); giving either frees the
+#: twist, which is locked otherwise.
+TWIST_KEYS = ("twist_kappa_nm_per_rad", "twist_eta_nms_per_rad")
+INTERFACE_KEYS = ("kappa_hat", "eta_hat", "kappa_nm_per_rad", "eta_nms_per_rad") + TWIST_KEYS
 ATMOSPHERES = ("exponential", "constant", "us1976", "table")
 TABLE_ATMOSPHERE_KEYS = ("file", "gas_constant_j_kg_k", "gamma")
 
@@ -84,9 +97,11 @@ def _typed(value, hint, field: str):
     return value
 
 
-def _build(cls, table: dict, prefix: str, base=None, defaults_ok: bool = False, **extra):
+def _build(cls, table: dict, prefix: str, base=None, defaults_ok: bool = False,
+           optional: tuple[str, ...] = (), **extra):
     """Construct dataclass ``cls`` from ``table``.  Missing fields come from ``base``; the
-    class's own defaults are used only where ``defaults_ok`` (numerical settings)."""
+    class's own defaults are used only where ``defaults_ok`` (numerical settings) and for
+    the fields named in ``optional`` (the 3-D model's, whose defaults mean "planar")."""
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls) if f.name not in extra]
     checks.known_keys(table, tuple(names) + ("preset",), prefix)
@@ -96,7 +111,7 @@ def _build(cls, table: dict, prefix: str, base=None, defaults_ok: bool = False, 
             values[name] = _typed(table[name], hints[name], f"{prefix}.{name}")
         elif base is not None:
             values[name] = getattr(base, name)
-        elif defaults_ok:
+        elif defaults_ok or name in optional:
             continue
         else:
             raise InputError(f"{prefix}.{name}", "be given (no default without a preset)",
@@ -149,7 +164,8 @@ def _vehicle(table: dict, base_dir: Path) -> tuple[Vehicle, str]:
         aero_table = body_table.pop("aero", {})
         base_body = getattr(base, name) if base else None
         model = _aero(aero_table, name, base_dir, cmq, base_body.aero if base_body else None)
-        bodies[name] = _build(Body, body_table, f"vehicle.{name}", base_body, aero=model)
+        bodies[name] = _build(Body, body_table, f"vehicle.{name}", base_body,
+                              optional=BODY_OPTIONAL, aero=model)
     vehicle = Vehicle(aeroshell=bodies["aeroshell"], iad=bodies["iad"],
                       interface=Interface(0.0, 0.0), rigid=rigid)
     return vehicle, cmq
@@ -230,15 +246,18 @@ def _case(table: dict) -> Case:
     initial_table = body.pop("initial", {})
     if base is None and not initial_table:
         raise InputError("case.initial", "be given (no default without a preset)", "missing")
-    initial = _build(InitialState, initial_table, "case.initial", base.initial if base else None)
+    initial = _build(InitialState, initial_table, "case.initial",
+                     base.initial if base else None, optional=THREE_D_INITIAL)
     if base is None:
         body.setdefault("name", "custom")
-    return _build(Case, body, "case", base, initial=initial)
+    return _build(Case, body, "case", base, optional=("motion",), initial=initial)
 
 
 def _interface(table: dict, vehicle: Vehicle, environment: Environment,
                case: Case) -> tuple[Vehicle, float, float]:
     checks.known_keys(table, INTERFACE_KEYS, "interface")
+    values = {k: _typed(v, float, f"interface.{k}") for k, v in table.items()}
+    twist = {k: values.pop(k) for k in TWIST_KEYS if k in values}
     hats = [k in table for k in ("kappa_hat", "eta_hat")]
     dims = [k in table for k in ("kappa_nm_per_rad", "eta_nms_per_rad")]
     if any(hats) and any(dims):
@@ -247,7 +266,6 @@ def _interface(table: dict, vehicle: Vehicle, environment: Environment,
     if not (all(hats) or all(dims)):
         raise InputError("interface", "give kappa_hat and eta_hat, or kappa_nm_per_rad and "
                          "eta_nms_per_rad", sorted(table) or "missing")
-    values = {k: _typed(v, float, f"interface.{k}") for k, v in table.items()}
     q0, mach0 = presets.initial_flight_condition(environment, case)
     if all(hats):
         try:
@@ -261,6 +279,11 @@ def _interface(table: dict, vehicle: Vehicle, environment: Environment,
         except InputError as error:
             raise error.within("interface") from None
     kappa_hat, eta_hat = nondim.hats_from_interface(vehicle, joint, q0, mach0)
+    if twist:
+        try:
+            joint = dataclasses.replace(joint, twist_free=True, **twist)
+        except InputError as error:
+            raise error.within("interface") from None
     return vehicle.with_interface(joint), kappa_hat, eta_hat
 
 
@@ -294,6 +317,7 @@ def from_dict(tables: dict, base_dir: Path | str = ".") -> RunConfig:
         raise InputError("interface", "be given: kappa_hat and eta_hat, or kappa_nm_per_rad "
                          "and eta_nms_per_rad", "missing")
     vehicle, kappa_hat, eta_hat = _interface(tables["interface"], vehicle, environment, case)
+    check_motion(vehicle, case)  # (here, so that every command refuses such a file early)
     solver = _build(SolverOptions, tables.get("solver", {}), "solver", defaults_ok=True)
     return RunConfig(vehicle, environment, case, solver, kappa_hat, eta_hat,
                      _recorded_tables(tables, Path(base_dir), solver))

@@ -33,6 +33,12 @@ and ``cmq_alpha2_per_rad3``, ``cmq_alpha4_per_rad5`` (default 0): C_mQ(alpha) =
 ``cmq_per_rad`` + c2 alpha^2 + c4 alpha^4 (alpha in rad), on which the cmq setting acts as
 a whole.
 
+Every model, "paper" included, takes ``clp_per_rad`` (default 0): the roll-damping
+coefficient dC_l / d(p d / (2V)) [1/rad], a constant that only the 3-D model reads (the
+paper has none; Newtonian pressures act through the axis of an axisymmetric body and give
+none either, so a Newtonian or tabulated model takes it as a given value).  The cmq setting
+leaves it as it is.
+
 Unknown keys raise :class:`InputError` naming ``aero.<key>``.  Nothing is evaluated: TOML
 values are checked as numbers, strings and arrays only.
 """
@@ -59,6 +65,8 @@ LINEAR_KEYS = ("ca_max", "cn_alpha_per_rad", "cm_alpha_per_rad", "cmq_per_rad")
 LINEAR_OPTIONAL_KEYS = ("cmq_alpha2_per_rad3", "cmq_alpha4_per_rad5", "cnq_per_rad")
 #: The moment reference point P, accepted by every model but "paper".
 REFERENCE_KEY = "moment_reference_x_m"
+#: The roll damping C_lp, accepted by every model (:func:`iadsim.aero.optional.roll_damping`).
+ROLL_DAMPING_KEY = "clp_per_rad"
 NEWTONIAN_KEYS = ("geometry", "mach", "gamma", "cp_max", "alpha_max_deg", "alpha_step_deg",
                   "panels")
 TABLE_ARRAYS = ("alpha_deg", "mach", "ca", "cn", "cm", "cmq")
@@ -260,14 +268,18 @@ def aero_from_table(table: dict, body: str, base_dir: Path | str = ".",
     model = table["model"]
     if model not in MODELS:
         raise InputError("aero.model", f"be one of {', '.join(MODELS)}", model)
+    table = dict(table)
+    clp = _number(table.pop(ROLL_DAMPING_KEY, 0.0), f"aero.{ROLL_DAMPING_KEY}")
     if model == "paper":
         checks.known_keys(table, ("model",), "aero")
-        return presets.paper_aero(body, cmq)
-    if model == "linear":
-        return _linear(table, cmq)
-    if model == "newtonian":
-        return _newtonian(table, body, base_dir, cmq)
-    return _table(table, base_dir, cmq)
+        built = presets.paper_aero(body, cmq)
+    elif model == "linear":
+        built = _linear(table, cmq)
+    elif model == "newtonian":  # (without C_lp: a sweep over it derives the table once)
+        built = _newtonian(table, body, base_dir, cmq)
+    else:
+        built = _table(table, base_dir, cmq)
+    return built if clp == 0.0 else dataclasses.replace(built, clp_per_rad=clp)
 
 
 def _reference(table: dict) -> float:
@@ -385,24 +397,26 @@ def aero_to_table(model) -> dict:
     back, while "unstable" would flip its C_mQ a second time.
     """
     if isinstance(model, LinearAero):
-        optional = LINEAR_OPTIONAL_KEYS + (REFERENCE_KEY,)
+        optional = LINEAR_OPTIONAL_KEYS + (REFERENCE_KEY, ROLL_DAMPING_KEY)
         return {"model": "linear", **{f.name: float(getattr(model, f.name))
                                       for f in dataclasses.fields(model)
                                       if f.name not in optional or getattr(model, f.name)}}
     if isinstance(model, TabulatedAero):
         if model.source is not None:
             table = copy.deepcopy(model.source)
-            table.pop(REFERENCE_KEY, None)
-            if model.moment_reference_x_m != 0.0:  # also a reference moved in code
-                table[REFERENCE_KEY] = float(model.moment_reference_x_m)
+            for key in (REFERENCE_KEY, ROLL_DAMPING_KEY):  # also values set in code
+                table.pop(key, None)
+                if getattr(model, key) != 0.0:
+                    table[key] = float(getattr(model, key))
             return table
         table = {"model": "table", "alpha_deg": model.alpha_deg.tolist(),
                  "mach": model.mach.tolist(), "ca": model.ca.tolist(), "cn": model.cn.tolist(),
                  "cm": model.cm.tolist()}
         if model.has_cmq:
             table["cmq"] = model.cmq.tolist()
-        if model.moment_reference_x_m != 0.0:
-            table[REFERENCE_KEY] = float(model.moment_reference_x_m)
+        for key in (REFERENCE_KEY, ROLL_DAMPING_KEY):
+            if getattr(model, key) != 0.0:
+                table[key] = float(getattr(model, key))
         return table
     raise InputError("aero", "be a LinearAero or TabulatedAero to be written as TOML",
                      type(model).__name__)

@@ -58,6 +58,10 @@ IGNORED_COLUMNS = frozenset(
      "window_time_s")) - {"time_s", *OUTPUT_COLUMNS}
 
 
+#: A column only the output of a 3-D run has (:data:`iadsim.io.CSV_COLUMNS_3D`).
+THREE_D_MARK = "total_alpha_deg"
+
+
 def read_record(path: Path | str, *, columns=None) -> Record:
     """A measured history from a data file (``iadsim identify --data``).
 
@@ -115,6 +119,10 @@ def _classify(header: list, where: str, wanted) -> tuple[list, dict]:
         raise InputError(f"{where}: {duplicated[0]}", "appear once in the header", header)
     if "time_s" not in header:
         raise InputError(f"{where}: time_s", "be a column (sample times [s])", header)
+    if THREE_D_MARK in header:
+        raise InputError(where, "be a planar record: identify fits the planar model, and "
+                         "this is the output of a 3-D run (case.motion = \"3d\")",
+                         f"a {THREE_D_MARK} column")
     for name in header:
         if name == "time_s" or name in OUTPUT_COLUMNS or name in IGNORED_COLUMNS:
             continue

@@ -27,6 +27,13 @@ GAS_PROPERTIES = {
 # Table 2, stable (negative) C_mQ about C for each body.
 PAPER_STABLE_CMQ = {"aeroshell": -0.360, "iad": -0.311}
 
+#: Roll (axial) moments of inertia of the paper's bodies about their own axes [kg m^2]:
+#: ESTIMATES, not in the paper (whose model is planar), for its vehicle in 3-D.  IAD: a thin
+#: flat axisymmetric body, I_x = 2 I_t by the perpendicular-axis theorem, 2 x 294 (Table 1).
+#: Aeroshell: 1.2 x its transverse 2863 kg m^2, the ratio of blunt capsules (MSL's
+#: I_xx / I_yy is about 1.1 to 1.2).  The planar model never reads them.
+PAPER_ROLL_INERTIA_KG_M2 = {"aeroshell": 3400.0, "iad": 588.0}
+
 
 def paper_aero(body: str, cmq: str = "neutral") -> LinearAero:
     """Table 2 aerodynamics of ``body`` ('aeroshell' or 'iad') with the chosen C_mQ setting."""
@@ -42,12 +49,20 @@ def paper_aero(body: str, cmq: str = "neutral") -> LinearAero:
 
 def paper_vehicle(cmq: str = "neutral", interface: Interface | None = None) -> Vehicle:
     """Table 1 mass properties and Table 2 aerodynamics.  The interface starts unset
-    (kappa = eta = 0) unless given: use :func:`with_hats` to set kappa_hat, eta_hat."""
+    (kappa = eta = 0) unless given: use :func:`with_hats` to set kappa_hat, eta_hat.
+
+    The roll inertias (read only by the 3-D model) are estimates, not the paper's:
+    :data:`PAPER_ROLL_INERTIA_KG_M2` (IAD 588 kg m^2 = 2 x 294 by the perpendicular-axis
+    theorem of a flat axisymmetric body; aeroshell 3400 kg m^2, about 1.2 x its transverse
+    inertia, as blunt capsules such as MSL have).  The aerodynamics has no roll damping
+    (C_lp = 0)."""
     aeroshell = Body(mass_kg=2648.0, inertia_kg_m2=2863.0, x_cm_m=-0.44, z_cm_m=0.0,
                      reference_area_m2=15.9, reference_length_m=4.5,
-                     aero=paper_aero("aeroshell", cmq))
+                     aero=paper_aero("aeroshell", cmq),
+                     roll_inertia_kg_m2=PAPER_ROLL_INERTIA_KG_M2["aeroshell"])
     iad = Body(mass_kg=29.0, inertia_kg_m2=294.0, x_cm_m=-2.66, z_cm_m=0.0,
-               reference_area_m2=65.5, reference_length_m=10.18, aero=paper_aero("iad", cmq))
+               reference_area_m2=65.5, reference_length_m=10.18, aero=paper_aero("iad", cmq),
+               roll_inertia_kg_m2=PAPER_ROLL_INERTIA_KG_M2["iad"])
     return Vehicle(aeroshell=aeroshell, iad=iad,
                    interface=interface or Interface(kappa_nm_per_rad=0.0, eta_nms_per_rad=0.0))
 
