@@ -121,9 +121,10 @@ def _units(trajectory: Trajectory, name: str) -> tuple[str, str]:
 def trajectory_to_dataset(trajectory: Trajectory, config_toml: str = "",
                           growth=None) -> xr.Dataset:
     """Every series on a ``time_s`` dimension, with units and long names as attributes
-    (a 3-D run's :func:`_columns`); with ``growth`` (an :class:`iadsim.analysis.growth.EnvelopeGrowth`, read by the
-    attribute names of :data:`GROWTH_VARIABLES`: files sit below the analysis), its windows
-    on a ``window_time_s`` dimension."""
+    (a 3-D run's own series: :data:`STATE_UNITS_3D`); with ``growth`` (an
+    :class:`iadsim.analysis.growth.EnvelopeGrowth`, read by the attribute names of
+    :data:`GROWTH_VARIABLES`: files sit below the analysis), its windows on a
+    ``window_time_s`` dimension."""
     data = {}
     for name in _columns(trajectory)[1:]:
         units, long_name = _units(trajectory, name)

@@ -197,9 +197,9 @@ class TabulatedAero:
         """Children and static data for ``jax.tree_util.register_pytree_node_class``.
 
         The children are what evaluation reads (alpha grid, its inverse steps, the Hermite
-        cubics, the Mach grid, the moment reference point, the roll damping); a batch of same-shaped tables
-        stacks along a leading axis.  Nothing here imports JAX: a compiled backend
-        registers the class.
+        cubics, the Mach grid, the moment reference point, the roll damping); a batch of
+        same-shaped tables stacks along a leading axis.  Nothing here imports JAX: a
+        compiled backend registers the class.
         """
         children = (self._alpha_rad, self._inverse_step, self._cubic, self.mach,
                     self.moment_reference_x_m, self.clp_per_rad)
