@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 from iadsim import config, paths
 from iadsim.cli import main
-from iadsim.config.aero import LINEAR_OPTIONAL_KEYS, REFERENCE_KEY
+from iadsim.case import THREE_D_INITIAL
+from iadsim.config.aero import LINEAR_OPTIONAL_KEYS, REFERENCE_KEY, ROLL_DAMPING_KEY
 from iadsim.errors import InputError
 
 VALID = paths.preset_tables("free-flight", 3.0, 2.0, "neutral")
@@ -21,6 +22,7 @@ POSITIVE = {
     ("vehicle", "aeroshell", "reference_area_m2"), ("vehicle", "aeroshell", "reference_length_m"),
     ("vehicle", "iad", "mass_kg"), ("vehicle", "iad", "inertia_kg_m2"),
     ("vehicle", "iad", "reference_area_m2"), ("vehicle", "iad", "reference_length_m"),
+    ("vehicle", "aeroshell", "roll_inertia_kg_m2"), ("vehicle", "iad", "roll_inertia_kg_m2"),
     ("environment", "surface_density_kg_m3"), ("environment", "scale_height_m"),
     ("environment", "gas_constant_j_kg_k"), ("case", "duration_s"), ("case", "initial", "mach"),
     ("solver", "rtol"), ("solver", "atol"), ("solver", "samples_per_s"),
@@ -79,7 +81,10 @@ def broken_configs(draw):
     if kind == "missing":
         path, _ = draw(st.sampled_from([leaf for leaf in LEAVES if leaf[0][-1] not in
                                         ("rigid", "cmq", "name", "q_deg_s", "q_iad_deg_s",
-                                         REFERENCE_KEY, *LINEAR_OPTIONAL_KEYS)
+                                         REFERENCE_KEY, *LINEAR_OPTIONAL_KEYS,
+                                         # the 3-D model's, optional in a planar file
+                                         "motion", *THREE_D_INITIAL, ROLL_DAMPING_KEY,
+                                         "roll_inertia_kg_m2", "y_cm_m")
                                         and leaf[0][0] != "solver"]))
         return set_path(VALID, path, DELETE), path
     path, _ = draw(st.sampled_from(LEAVES))
