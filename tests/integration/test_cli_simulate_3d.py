@@ -3,6 +3,7 @@
 reruns, a stored run keeps its motion model, identify refuses the file; planar output is
 unchanged by the 3-D keys."""
 
+import argparse
 import dataclasses
 import math
 import subprocess
@@ -14,6 +15,7 @@ import xarray as xr
 
 from iadsim import config, io, presets, simulate, stored_runs
 from iadsim.cli import main
+from iadsim.cli.common import add_run_arguments, run_config_from_args
 from iadsim.dynamics3d import STATE_NAMES_3D
 from iadsim.errors import InputError
 from iadsim.identify.records import read_record
@@ -141,3 +143,16 @@ def test_a_bad_3d_file_exits_2_with_one_line(tmp_path):
         'iadsim: error: case.initial.beta_deg: must be 0 in a planar case (set case.motion = '
         '"3d" for sideslip, roll, yaw rate or roll angle); got 3.0')
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_interface_flags_replace_the_bending_spring_and_keep_the_twist(tmp_path):
+    """``--kappa-hat``/``--eta-hat`` replace the file's interface, but not its twist."""
+    path = tmp_path / "twist.toml"
+    path.write_text(CONFIG + "twist_kappa_nm_per_rad = 400.0\n")
+    parser = argparse.ArgumentParser()
+    add_run_arguments(parser)
+    run = run_config_from_args(parser.parse_args([str(path), "--kappa-hat", "7", "--eta-hat",
+                                                  "1"]))
+    joint = run.vehicle.interface
+    assert (run.kappa_hat, run.eta_hat) == pytest.approx((7.0, 1.0), rel=1e-12)
+    assert joint.twist_free and joint.twist_kappa_nm_per_rad == 400.0

@@ -62,7 +62,10 @@ def run_config_from_args(args: argparse.Namespace) -> config.RunConfig:
     tables = config.read_toml(args.config) if args.config else {}
     for section, default in SECTION_PRESETS.items():
         tables.setdefault(section, dict(default))  # an absent section is the paper preset
-    if "interface" in overlay:
-        tables.pop("interface", None)
+    if "interface" in overlay:  # the flags replace the bending spring-damper, not the twist
+        own = tables.pop("interface", None)
+        if isinstance(own, dict):
+            overlay["interface"].update({k: v for k, v in own.items()
+                                         if k in config.TWIST_KEYS})
     base_dir = args.config.resolve().parent if args.config else Path.cwd()
     return config.from_dict(config.merge(tables, overlay), base_dir)
