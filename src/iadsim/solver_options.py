@@ -131,11 +131,25 @@ class BackendOptions:
         checks.in_range("implicit_pcoeff", self.implicit_pcoeff, 0.0, 1.0)
         checks.in_range("implicit_icoeff", self.implicit_icoeff, 0.0, 1.0)
 
-    def atol_vector(self) -> np.ndarray:
-        """Absolute tolerance per state component (:data:`iadsim.dynamics.STATE_NAMES`)."""
-        return np.array([self.atol_speed_m_s, self.atol_speed_m_s, self.atol_rate_rad_s,
-                         self.atol_rate_rad_s, self.atol_angle_rad, self.atol_angle_rad,
-                         self.atol_position_m, self.atol_position_m])
+    def atol_vector(self, state_names: tuple | None = None) -> np.ndarray:
+        """Absolute tolerance per state component of a motion model, named by its
+        ``state_names`` (default: the planar :data:`iadsim.dynamics.STATE_NAMES`).
+
+        Each component takes the tolerance of its unit (:func:`state_kind`): speeds
+        [m/s], rates [rad/s] (the hinge rates too), angles [rad] (the hinge rotation
+        vector and the non-rolling roll angle too), positions [m]; the attitude
+        quaternion's components (dimensionless) take ``atol_angle_rad / 2``, the error
+        dq of a unit quaternion being a rotation of 2 |dq| rad: the 3-D attitude is held
+        to the planar pitch angle's tolerance.
+        """
+        if state_names is None:
+            return np.array([self.atol_speed_m_s, self.atol_speed_m_s, self.atol_rate_rad_s,
+                             self.atol_rate_rad_s, self.atol_angle_rad, self.atol_angle_rad,
+                             self.atol_position_m, self.atol_position_m])
+        by_kind = {"speed": self.atol_speed_m_s, "rate": self.atol_rate_rad_s,
+                   "angle": self.atol_angle_rad, "position": self.atol_position_m,
+                   "quaternion": 0.5 * self.atol_angle_rad}
+        return np.array([by_kind[state_kind(name)] for name in state_names])
 
     def solver_for(self, radius_per_s: float) -> str:
         """The solver 'auto' picks for a case of this spectral radius."""
@@ -143,6 +157,19 @@ class BackendOptions:
             return self.solver
         return self.stiff_solver if radius_per_s > self.stiff_radius_per_s \
             else self.soft_solver
+
+
+def state_kind(name: str) -> str:
+    """The kind of a state component by its name's unit suffix (``u_m_s``: speed,
+    ``q_rad_s``: rate, ``theta_rad``: angle, ``altitude_m``: position, ``quat_0``:
+    quaternion), for :meth:`BackendOptions.atol_vector`."""
+    if name.startswith("quat_"):
+        return "quaternion"
+    for suffix, kind in (("_m_s", "speed"), ("_rad_s", "rate"), ("_rad", "angle"),
+                         ("_m", "position")):
+        if name.endswith(suffix):
+            return kind
+    raise ValueError(f"state {name!r} has no unit suffix (_m_s, _rad_s, _rad, _m)")
 
 
 def output_times(duration_s: float, samples_per_s: float) -> np.ndarray:

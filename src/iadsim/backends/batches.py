@@ -8,7 +8,6 @@ leading case axis, plus the static :class:`Structure` that selects the compiled 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 import jax
@@ -162,15 +161,17 @@ class BatchResult:
     ----------
     time_s
         Output grid (m,) shared by the batch (up to the latest stop in it).
-    alpha_deg
-        Aeroshell angle of attack on the grid (n, m); NaN after a case stopped.
-    delta_theta_deg
-        Pitch difference theta - theta' on the grid (n, m); NaN after a case stopped.
+    saved
+        The motion model's series on the grid {name: (n, m)} [deg]
+        (:data:`iadsim.backends.motion.PLANAR_SERIES`, or
+        :data:`~iadsim.backends.motion.SERIES_3D` in 3-D); NaN after a case stopped.
+    final_saved
+        The same series where each case stopped {name: (n,)}.
     n_saved
         Valid grid points per case.
     final_time_s, final_state
-        Time (n,) and state (n, 8) where each case stopped: the event root (found by
-        bisection on the solver's dense output) or the duration.
+        Time (n,) and state (n, number of states) where each case stopped: the event root
+        (found by bisection on the solver's dense output) or the duration.
     termination
         Index into :data:`TERMINATIONS`.
     status
@@ -181,11 +182,13 @@ class BatchResult:
         Solver steps (accepted + rejected) and rejected steps.
     solver
         The solver that ran the batch.
+    motion
+        The motion model ("planar" or "3d").
     """
 
     time_s: np.ndarray
-    alpha_deg: np.ndarray
-    delta_theta_deg: np.ndarray
+    saved: dict
+    final_saved: dict
     n_saved: np.ndarray
     final_time_s: np.ndarray
     final_state: np.ndarray
@@ -195,6 +198,17 @@ class BatchResult:
     num_steps: np.ndarray
     num_rejected: np.ndarray
     solver: str
+    motion: str = "planar"
+
+    @property
+    def alpha_deg(self) -> np.ndarray:
+        """Aeroshell angle of attack atan2(w, u) on the grid (n, m)."""
+        return self.saved["alpha_deg"]
+
+    @property
+    def delta_theta_deg(self) -> np.ndarray:
+        """Pitch bend on the grid (n, m): theta - theta' (planar), phi_y (3-D)."""
+        return self.saved["delta_theta_deg"]
 
     def series(self, index: int) -> tuple[np.ndarray, np.ndarray]:
         """(time [s], alpha [deg]) of one case: its grid samples plus the stopping point
@@ -205,17 +219,22 @@ class BatchResult:
     def history(self, index: int) -> History:
         """The angle histories of one case, on the samples of :meth:`series` (the view
         :meth:`iadsim.Trajectory.history` gives of a SciPy run)."""
+        values = self.saved_history(index, ("alpha_deg", "delta_theta_deg"))
+        return History(values["time_s"], values["alpha_deg"], values["delta_theta_deg"])
+
+    def saved_history(self, index: int, names=None) -> dict:
+        """{"time_s": ..., name: ...} of one case for the saved series ``names`` (default
+        all), on the samples of :meth:`series`."""
+        names = tuple(self.saved) if names is None else tuple(names)
         count = int(self.n_saved[index])
-        time, alpha = self.time_s[:count], self.alpha_deg[index, :count]
-        delta_theta = self.delta_theta_deg[index, :count]
+        time = self.time_s[:count]
+        out = {name: self.saved[name][index, :count] for name in names}
         t_end = float(self.final_time_s[index])
         if self.status[index] == 0 and count and past_last_sample(time, t_end):
-            y = self.final_state[index]
             time = np.append(time, t_end)
-            alpha = np.append(alpha, math.degrees(math.atan2(y[1], y[0])))
-            delta_theta = np.append(delta_theta, math.degrees(y[4] - y[5]))
-        return History(time, alpha, delta_theta)
-
+            out = {name: np.append(values, self.final_saved[name][index])
+                   for name, values in out.items()}
+        return {"time_s": time, **out}
     def termination_name(self, index: int) -> str:
         """The termination of one case (:data:`iadsim.stop_rules.TERMINATIONS`)."""
         return TERMINATIONS[int(self.termination[index])]

@@ -21,9 +21,9 @@ import optimistix as optx
 from optimistix._solver.bisection import _BisectionState
 
 from iadsim.backends.jax_linalg import XP
+from iadsim.backends.motion import PLANAR, Motion
 from iadsim.backends.rodas4 import Rodas4
 from iadsim.backends.segments import CARRIED, SEGMENT_POINTS
-from iadsim.constants import DEG
 from iadsim.solver_options import EXPLICIT, IMPLICIT, BackendOptions
 from iadsim.stop_rules import TERMINATIONS, StopRules
 
@@ -44,14 +44,15 @@ def _vector_field(t, y, args):
     return jnp.where(frozen, 0.0, _rates(eom, t, y))
 
 
-def _solver(name: str, options: BackendOptions):
+def _solver(name: str, options: BackendOptions, motion: Motion):
     if name == "rodas4":
         return Rodas4()
     if name in EXPLICIT:
         return {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}[name]()
     implicit = {"kvaerno3": diffrax.Kvaerno3, "kvaerno4": diffrax.Kvaerno4,
                 "kvaerno5": diffrax.Kvaerno5}[name]
-    root_finder = diffrax.VeryChord(rtol=options.rtol, atol=jnp.asarray(options.atol_vector()),
+    atol = options.atol_vector(None if motion.name == "planar" else motion.state_names)
+    root_finder = diffrax.VeryChord(rtol=options.rtol, atol=jnp.asarray(atol),
                                     linear_solver=lx.LU())
     return implicit(root_finder=root_finder)
 
@@ -61,9 +62,13 @@ def _stop_margins(y, args, stop_rules: StopRules):
     return jnp.stack(stop_rules.margins(y, args[0], args[1], args[2], XP))
 
 
-def _save_angles(t, y, args):
-    """What the output grid keeps: alpha and Delta theta = theta - theta' [deg]."""
-    return jnp.arctan2(y[1], y[0]) / DEG, (y[4] - y[5]) / DEG
+def _saver(motion: Motion):
+    """What the output grid keeps: the motion model's series (:mod:`iadsim.backends.motion`;
+    planar: alpha and Delta theta = theta - theta' [deg])."""
+    def save(t, y, args):
+        return motion.on_grid(y, jnp)
+
+    return save
 
 
 class _BracketBisection(optx.Bisection):
@@ -132,26 +137,27 @@ def segment_result(code, t_end, t1, finite_slope):
     return jnp.where(arrived, results.successful._value, code)
 
 
-def _segment_solve(stop_rules: StopRules, solver_name: str, options: BackendOptions):
+def _segment_solve(stop_rules: StopRules, solver_name: str, options: BackendOptions,
+                   motion: Motion):
     """The solve of one case over one output segment, as :func:`_compiled` vmaps it.
 
     The step controller reads its tolerances and minimum step from ``control``
     (:func:`~.segments.tolerances`); the Newton iterations of the ESDIRK solvers use
     ``options``' own.
-    Returns the saved angles, the end time and state, the stop rule that fired (its
+    Returns the saved series (:func:`_saver`), the end time and state, the stop rule that fired (its
     :data:`TERMINATIONS` code, 0 for none), the corrected result code (:func:`segment_result`)
     and the step counts.
     """
     event = _event(stop_rules)
     stop_codes = jnp.asarray(list(stop_rules.codes) or [0])
-    solver = _solver(solver_name, options)
+    solver = _solver(solver_name, options, motion)
     gains = ({"pcoeff": options.implicit_pcoeff, "icoeff": options.implicit_icoeff}
              if solver_name in IMPLICIT else {})
 
     def segment(eom, stop_mach, alpha_limit, y, dt0, frozen, t0, t1, ts, control):
         controller = diffrax.PIDController(rtol=control[0], atol=control[1:-1],
                                            dtmin=control[-1], force_dtmin=False, **gains)
-        saveat = diffrax.SaveAt(subs=(diffrax.SubSaveAt(ts=ts, fn=_save_angles),
+        saveat = diffrax.SaveAt(subs=(diffrax.SubSaveAt(ts=ts, fn=_saver(motion)),
                                       diffrax.SubSaveAt(t1=True)))
         args = (eom, stop_mach, alpha_limit, frozen)
         sol = diffrax.diffeqsolve(
@@ -174,14 +180,14 @@ def _segment_solve(stop_rules: StopRules, solver_name: str, options: BackendOpti
     return segment
 
 
-def _loop_state(carried, capacity: int) -> dict:
+def _loop_state(carried, capacity: int, series: int) -> dict:
     """The segment loop's state at the start of a window: the carried state, an index of 0
-    and empty output buffers of ``capacity`` segments."""
+    and empty output buffers of ``capacity`` segments, one per saved series."""
     size = carried[0].shape[0]
     c = dict(zip(CARRIED, carried, strict=True))
     c.update(index=jnp.asarray(0),
-             alpha=jnp.full((capacity, size, SEGMENT_POINTS), jnp.nan),
-             delta_theta=jnp.full((capacity, size, SEGMENT_POINTS), jnp.nan))
+             saved=tuple(jnp.full((capacity, size, SEGMENT_POINTS), jnp.nan)
+                         for _ in range(series)))
     return c
 
 
@@ -189,7 +195,7 @@ def _advance(c: dict, segment_out, t0, t1) -> dict:
     """The loop state after segment ``c["index"]`` (from ``t0`` to ``t1``) whose vmapped
     :func:`_segment_solve` output is ``segment_out``: stopped and failed cases are frozen,
     the others carry their end state and step size on."""
-    (alpha, delta_theta), t_end, y_end, which, result, steps, accepted, rejected = segment_out
+    saved, t_end, y_end, which, result, steps, accepted, rejected = segment_out
     k = c["index"]
     active = ~c["done"]
     failed = active & (result != _SUCCESSFUL) & (result != _EVENT_OCCURRED)
@@ -209,11 +215,10 @@ def _advance(c: dict, segment_out, t0, t1) -> dict:
         "result": jnp.where(failed, result, c["result"]),
         "steps": c["steps"] + jnp.where(active, steps, 0),
         "rejected": c["rejected"] + jnp.where(active, rejected, 0),
-        "alpha": jax.lax.dynamic_update_slice(
-            c["alpha"], jnp.where(active[:, None], alpha, jnp.nan)[None], (k, 0, 0)),
-        "delta_theta": jax.lax.dynamic_update_slice(
-            c["delta_theta"], jnp.where(active[:, None], delta_theta, jnp.nan)[None],
-            (k, 0, 0)),
+        "saved": tuple(
+            jax.lax.dynamic_update_slice(
+                buffer, jnp.where(active[:, None], values, jnp.nan)[None], (k, 0, 0))
+            for buffer, values in zip(c["saved"], saved, strict=True)),
     }
 
 
@@ -223,9 +228,10 @@ _FAILURE = TERMINATIONS.index("solver-failure")
 
 
 @lru_cache(maxsize=16)
-def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptions):
+def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptions,
+              motion: Motion = PLANAR):
     """One jitted solve of a whole batch per (stop rules, segment capacity, solver,
-    :func:`~.segments.program_options`).
+    :func:`~.segments.program_options`, motion model).
 
     Notes
     -----
@@ -248,7 +254,7 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
     a batch changed the bits of 1 case in 8, docs/sweeps.md), so sweeps fix the batch
     composition and order from the spec.
     """
-    batched_segment = jax.vmap(_segment_solve(stop_rules, solver_name, options),
+    batched_segment = jax.vmap(_segment_solve(stop_rules, solver_name, options, motion),
                                in_axes=(0, 0, 0, 0, 0, 0, None, None, None, None))
 
     def run(eom, stop_mach, alpha_limit, starts, ends, saves, n_segments, control, *carried):
@@ -261,18 +267,21 @@ def _compiled(stop_rules, capacity: int, solver_name: str, options: BackendOptio
                                   t1, saves[c["index"]], control)
             return _advance(c, out, t0, t1)
 
-        c = jax.lax.while_loop(cond, body, _loop_state(carried, capacity))
-        return (c["alpha"], c["delta_theta"], c["index"], *(c[name] for name in CARRIED))
+        c = jax.lax.while_loop(cond, body, _loop_state(carried, capacity,
+                                                       len(motion.series)))
+        return (*c["saved"], c["index"], *(c[name] for name in CARRIED))
 
     return jax.jit(run)
 
 
 def flat_program(stop_rules, capacity: int, solver_name: str, options: BackendOptions,
-                 treedef):
+                 treedef, motion: Motion = PLANAR):
     """The program of :func:`_compiled` as a function of flat arrays: the EOM's leaves (of
-    layout ``treedef``), then the stop values, the segment table, the tolerances and the
-    :data:`~iadsim.backends.segments.CARRIED` state."""
-    run = _compiled(stop_rules, capacity, solver_name, options)
+    layout ``treedef``, equations of the motion model ``motion``), then the stop values,
+    the segment table, the tolerances and the :data:`~iadsim.backends.segments.CARRIED`
+    state.  It returns one buffer per saved series (``motion.series``), the number of
+    segments run and the carried state."""
+    run = _compiled(stop_rules, capacity, solver_name, options, motion)
 
     inputs = 7 + len(CARRIED)  # stop values, table, tolerances, then the carried state
 

@@ -31,6 +31,7 @@ import numpy as np
 from iadsim import checks
 from iadsim.backends import program_cache
 from iadsim.backends.batches import Batch, BatchResult
+from iadsim.backends.motion import PLANAR, Motion, motion_of
 from iadsim.solver_options import (
     ATOL_FIELDS,
     EXPLICIT,
@@ -93,11 +94,12 @@ def _padded_table(starts, ends, saves, capacity: int):
     return starts[rows], ends[rows], saves[rows]
 
 
-def tolerances(options: BackendOptions) -> np.ndarray:
-    """The step control's inputs of a program: ``[rtol, atol per state component (8),
-    min_step_s]``.  They are arguments, not constants, so tolerances do not shape a program
-    (:func:`program_options`)."""
-    return np.concatenate([[options.rtol], options.atol_vector(), [options.min_step_s]])
+def tolerances(options: BackendOptions, motion: Motion = PLANAR) -> np.ndarray:
+    """The step control's inputs of a program: ``[rtol, atol per state component of the
+    motion model (8 planar, 20 in 3-D), min_step_s]``.  They are arguments, not constants,
+    so tolerances do not shape a program (:func:`program_options`)."""
+    atol = options.atol_vector(None if motion.name == "planar" else motion.state_names)
+    return np.concatenate([[options.rtol], atol, [options.min_step_s]])
 
 
 #: The segment loop's state carried from one window of segments to the next, in the
@@ -133,21 +135,23 @@ def program_options(options: BackendOptions, solver_name: str) -> BackendOptions
 
 @lru_cache(maxsize=16)
 def _flat_program(stop_rules, capacity: int, solver_name: str, options: BackendOptions,
-                  treedef, signature: tuple):
+                  treedef, signature: tuple, motion: Motion = PLANAR):
     """The batch program of :func:`iadsim.backends.segment_program.flat_program`, exported
-    once per (stop rules, capacity, solver, options, layout, shapes) for every process
-    (:mod:`iadsim.backends.program_cache`); traced (importing diffrax) only on a miss."""
+    once per (stop rules, capacity, solver, options, layout, shapes, motion model) for every
+    process (:mod:`iadsim.backends.program_cache`); traced (importing diffrax) only on a
+    miss."""
     def build():
         from iadsim.backends import segment_program
 
         return segment_program.flat_program(stop_rules, capacity, solver_name, options,
-                                            treedef)
+                                            treedef, motion)
 
     return program_cache.exported("solve-batch", build, program_cache.specs(signature),
-                                  stop_rules, capacity, solver_name, options, str(treedef))
+                                  stop_rules, capacity, solver_name, options, str(treedef),
+                                  motion.name)
 
 
-def _failure_messages(failed, left_range, result, t_final, y_final) -> list[str]:
+def _failure_messages(failed, left_range, result, t_final, altitude) -> list[str]:
     """Per case, why it failed ("" if it did not): diffrax's message of its result code,
     or where it left the atmosphere's altitude range (diffrax is imported only for a
     failure of the solver's own)."""
@@ -156,7 +160,7 @@ def _failure_messages(failed, left_range, result, t_final, y_final) -> list[str]
                for r, f in zip(result, failed, strict=True)]
     for row in np.flatnonzero(left_range):
         message[row] = (f"left the atmosphere's valid altitude range at t = "
-                        f"{float(t_final[row]):.6g} s, altitude {float(y_final[row, 6]):.6g} m")
+                        f"{float(t_final[row]):.6g} s, altitude {float(altitude[row]):.6g} m")
     return message
 
 
@@ -189,6 +193,7 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     unaffected.
     """
     checks.one_of("solver_name", solver_name, EXPLICIT + IMPLICIT)
+    motion = motion_of(batch.eom)
     padded = batch.padded()
     times, starts, ends, saves = segment_table(batch.structure.duration_s,
                                                options.samples_per_s)
@@ -196,40 +201,44 @@ def solve_batch(batch: Batch, options: BackendOptions, solver_name: str) -> Batc
     leaves, treedef = jax.tree_util.tree_flatten(padded.eom)
     fixed = [jnp.asarray(a) for a in (*leaves, padded.stop_mach, padded.alpha_limit_rad)]
     carried = _initial_carry(padded.y0)
-    run, alpha, delta_theta = None, [], []
+    run, parts = None, []
+    series = len(motion.series)
     for first in range(0, starts.size, capacity):
         window = slice(first, first + capacity)
         arrays = [*fixed, *(jnp.asarray(a) for a in _padded_table(
             starts[window], ends[window], saves[window], capacity)),
-            jnp.asarray(np.int64(starts[window].size)), jnp.asarray(tolerances(options)),
-            *(jnp.asarray(a) for a in carried)]
+            jnp.asarray(np.int64(starts[window].size)),
+            jnp.asarray(tolerances(options, motion)), *(jnp.asarray(a) for a in carried)]
         if run is None:
             run = _flat_program(batch.structure.stop_rules, capacity, solver_name,
                                 program_options(options, solver_name), treedef,
-                                program_cache.signature(arrays))
-        saved_alpha, saved_delta, segments_run, *carried = (
-            np.asarray(x) for x in run(*arrays))
-        alpha.append(saved_alpha[:int(segments_run)])
-        delta_theta.append(saved_delta[:int(segments_run)])
+                                program_cache.signature(arrays), motion)
+        outputs = [np.asarray(x) for x in run(*arrays)]
+        segments_run, carried = outputs[series], outputs[series + 1:]
+        parts.append([saved[:int(segments_run)] for saved in outputs[:series]])
         if np.all(carried[CARRIED.index("done")]) or segments_run < starts[window].size:
             break
     count = batch.size  # the padding's rows are dropped
-    alpha = np.concatenate(alpha)[:, :count]
-    delta_theta = np.concatenate(delta_theta)[:, :count]
-    used = alpha.shape[0]
     y_final, _, _, t_final, termination, result, steps, rejected = (
         x[:count] for x in carried)
-    alpha = _on_grid(alpha, used, times, np.degrees(np.arctan2(batch.y0[:, 1],
-                                                               batch.y0[:, 0])))
-    delta_theta = _on_grid(delta_theta, used, times,
-                           np.degrees(batch.y0[:, 4] - batch.y0[:, 5]))
-    delta_theta = np.where(np.isfinite(alpha), delta_theta, np.nan)
+    initial = motion.at_rows(batch.y0)
+    saved = {}
+    for k, name in enumerate(motion.series):
+        values = np.concatenate([part[k] for part in parts])[:, :count]
+        saved[name] = _on_grid(values, values.shape[0], times, initial[name])
+    alpha = saved[motion.series[0]]
+    for name in motion.series[1:]:
+        saved[name] = np.where(np.isfinite(alpha), saved[name], np.nan)
     left_range = termination == TERMINATIONS.index("altitude-range")
     failed = (termination == TERMINATIONS.index("solver-failure")) | left_range
+    final_saved = [motion.at_point(y) for y in y_final]
     return BatchResult(
-        time_s=times[:alpha.shape[1]], alpha_deg=alpha, delta_theta_deg=delta_theta,
+        time_s=times[:alpha.shape[1]], saved=saved,
+        final_saved={name: np.array([point[name] for point in final_saved])
+                     for name in motion.series},
         n_saved=np.isfinite(alpha).sum(axis=1), final_time_s=t_final, final_state=y_final,
         termination=termination.astype(np.int64), status=failed.astype(np.int64),
-        message=_failure_messages(failed, left_range, result, t_final, y_final),
+        message=_failure_messages(failed, left_range, result, t_final,
+                                  y_final[:, motion.altitude_index]),
         num_steps=steps.astype(np.int64),
-        num_rejected=rejected.astype(np.int64), solver=solver_name)
+        num_rejected=rejected.astype(np.int64), solver=solver_name, motion=motion.name)

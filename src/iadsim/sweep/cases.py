@@ -11,16 +11,17 @@ it per case).  Nothing here imports JAX.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from iadsim import config, nondim, paths, presets
-from iadsim.case import initial_state_vector
+from iadsim.dynamics import equations_for, initial_state
 from iadsim.errors import InputError
 from iadsim.stop_rules import alpha_limit_rad
 from iadsim.sweep.spec import SweepSpec
-from iadsim.vehicle import Interface, Vehicle
+from iadsim.vehicle import Vehicle
 
 
 @dataclass(frozen=True)
@@ -62,15 +63,24 @@ class Group:
     def case(self):
         return self.run.case
 
+    def equations(self):
+        """The group's equations of motion (its motion model's: planar or 3-D), with the
+        first case's interface."""
+        return equations_for(self.vehicle, self.environment, self.case)
+
     def initial_state(self) -> np.ndarray:
+        """The state at t = 0 in the group's motion model (the interface does not enter)."""
         h0 = self.case.initial.altitude_m
-        return initial_state_vector(self.case.initial,
-                                    float(self.environment.atmosphere.speed_of_sound(h0)))
+        return initial_state(self.equations(), self.case,
+                             float(self.environment.atmosphere.speed_of_sound(h0)))
 
     def vehicle_at(self, position: int) -> Vehicle:
-        """The validated vehicle of the group's ``position``-th case."""
-        return self.vehicle.with_interface(Interface(float(self.kappa_nm_per_rad[position]),
-                                                     float(self.eta_nms_per_rad[position])))
+        """The validated vehicle of the group's ``position``-th case (its bending spring
+        and damper; a twist spring the group shares)."""
+        joint = dataclasses.replace(self.vehicle.interface,
+                                    kappa_nm_per_rad=float(self.kappa_nm_per_rad[position]),
+                                    eta_nms_per_rad=float(self.eta_nms_per_rad[position]))
+        return self.vehicle.with_interface(joint)
 
 
 def point_tables(spec: SweepSpec, values: dict) -> dict:

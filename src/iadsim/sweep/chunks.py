@@ -33,9 +33,9 @@ from iadsim.analysis.fast_fit import fit_many
 from iadsim.analysis.growth import envelope_growth
 from iadsim.analysis.modes import linear_modes, matching_mode
 from iadsim.analysis.regime import classify_regime
+from iadsim.analysis.regime3d import classify_3d
 from iadsim.backends import jax_backend as jb
 from iadsim.backends.jax_backend import Structure
-from iadsim.dynamics import STATE_NAMES, flow_at_c
 from iadsim.errors import InputError
 from iadsim.simulate import equations_for
 from iadsim.sweep import cases as sweep_cases
@@ -72,7 +72,7 @@ def build_batch(spec: SweepSpec, indices):
     structure = structures.pop()
     parts, order, where = [], [], [None] * indices.size
     for g, group in enumerate(found):
-        eom = equations_for(group.vehicle, group.environment, group.case)
+        eom = group.equations()
         batch = jb.broadcast_batch(eom, group.initial_state(), group.case.stop_mach,
                                    sweep_cases.alpha_limit_rad(group.case), group.indices.size,
                                    structure)
@@ -111,8 +111,17 @@ def plan_chunks(spec: SweepSpec) -> tuple[list[Chunk], np.ndarray]:
 # ----------------------------------------------------------------------------- one chunk
 
 
-def _final_mach(group, state) -> float:
-    return float(flow_at_c(np.asarray(state), group.environment.atmosphere).mach)
+#: The series a case's eq-28 fit, envelope growth and planar regime read, by motion model:
+#: alpha; in 3-D alpha in the non-rolling frame (whose epicyclic modes are damped
+#: sinusoids, as the planar alpha's are).
+FITTED_SERIES = {"planar": "alpha_deg", "3d": "alpha_nr_deg"}
+
+
+def _fitted_series(result, row) -> tuple[np.ndarray, np.ndarray]:
+    """(time [s], the :data:`FITTED_SERIES` [deg]) of one case."""
+    name = FITTED_SERIES[result.motion]
+    values = result.saved_history(row, (name,))
+    return values["time_s"], values[name]
 
 
 def _chunk_fits(result, count: int) -> dict:
@@ -121,13 +130,17 @@ def _chunk_fits(result, count: int) -> dict:
     iteration, for the whole chunk at once, BLAS held to one thread: its bits do not depend
     on the process, so a chunk recomputed on resume is identical)."""
     rows = [row for row in range(count) if result.status_name(row) == "success"]
-    return dict(zip(rows, fit_many(result.series(row) for row in rows), strict=True))
+    return dict(zip(rows, fit_many(_fitted_series(result, row) for row in rows),
+                    strict=True))
 
 
 def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row,
-                  fit) -> None:
+                  fit, saved=None) -> None:
     """Regime, linear modes at the initial condition and (with ``spec.fit``) the given
-    eq-28 fit of one successful case, into ``out[row]``."""
+    eq-28 fit of one successful case, into ``out[row]``.  ``alpha_deg``: the
+    :data:`FITTED_SERIES`; ``saved``: a 3-D case's saved series (None: planar), whose
+    regime is :func:`iadsim.analysis.regime3d.classify_3d`'s and which has no linear modes
+    here (:func:`iadsim.analysis.modes.linear_modes` linearises the planar model)."""
     if fit is not None:
         for name in ("b1_per_s", "omega1_rad_s", "b2_per_s", "omega2_rad_s", "b_long_per_s",
                      "r2"):
@@ -138,12 +151,21 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
     if time_s.size >= 3:
         growth = envelope_growth(time_s, alpha_deg)
         _growth_summary(growth, out, row)
-        regime = classify_regime(time_s, alpha_deg, termination, growth)
+        if saved is None:
+            regime = classify_regime(time_s, alpha_deg, termination, growth)
+            out["limit_cycle_amplitude_deg"][row] = regime.limit_cycle_amplitude_deg
+            out["settled_growth_per_cycle"][row] = regime.settled_growth_per_cycle
+        else:
+            regime = classify_3d(time_s, saved["alpha_nr_deg"], saved["beta_nr_deg"],
+                                 saved["total_alpha_deg"], termination)
+            out["coning_angle_deg"][row] = regime.coning_angle_deg
+            out["coning_rate_deg_s"][row] = regime.coning_rate_deg_s
+            out["turns"][row] = regime.turns
         out["regime"][row] = regime.regime
         out["start_amplitude_deg"][row] = regime.start_amplitude_deg
         out["end_amplitude_deg"][row] = regime.end_amplitude_deg
-        out["limit_cycle_amplitude_deg"][row] = regime.limit_cycle_amplitude_deg
-        out["settled_growth_per_cycle"][row] = regime.settled_growth_per_cycle
+    if saved is not None:
+        return
     modes = linear_modes(group.vehicle_at(position), group.environment, group.case)
     oscillating = [m for m in modes if m.oscillatory]
     if oscillating:
@@ -189,6 +211,30 @@ def _motion_summary(time_s, alpha_deg, delta_theta_deg, out, row) -> None:
     out["max_abs_delta_theta_deg"][row] = float(np.max(np.abs(delta_theta_deg)))
 
 
+def _motion_summary_3d(saved: dict, final_state, out, row) -> None:
+    """The summaries of :data:`iadsim.sweep.dataset.RESULTS_3D` of one case: the total
+    angle of attack (peak, over the last second, at the stop), the sideslip, the yaw bend
+    and the roll rate at the stop; for a planar case (``saved`` without beta) their planar
+    values: alpha_T = |alpha|, no sideslip, no yaw bend, no roll."""
+    time_s = saved["time_s"]
+    late = time_s >= time_s[-1] - FINAL_WINDOW_S
+    if "total_alpha_deg" in saved:
+        total = saved["total_alpha_deg"]
+        beta, delta_psi = saved["beta_deg"], saved["delta_psi_deg"]
+        roll_rate = math.degrees(float(final_state[3]))
+    else:
+        total = np.abs(saved["alpha_deg"])
+        beta = delta_psi = np.zeros_like(total)
+        roll_rate = 0.0
+    out["max_total_alpha_deg"][row] = float(np.max(total))
+    out["final_total_alpha_amplitude_deg"][row] = float(np.max(total[late]))
+    out["final_total_alpha_deg"][row] = float(total[-1])
+    out["max_abs_beta_deg"][row] = float(np.max(np.abs(beta)))
+    out["final_beta_deg"][row] = float(beta[-1])
+    out["max_abs_delta_psi_deg"][row] = float(np.max(np.abs(delta_psi)))
+    out["final_roll_rate_deg_s"][row] = roll_rate
+
+
 def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
     """Compute one chunk (the function workers run; arguments are plain data).
 
@@ -212,9 +258,10 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
         out[f"interface_{name}"] = np.empty(cases.size)  # coordinates, without a second pass)
     out["spectral_radius_per_s"][:] = np.asarray(radius, dtype=float)
     fits = _chunk_fits(result, cases.size) if spec.fit else {}
+    equations = [group.equations() for group in found]
     for row in range(cases.size):
         group_index, position = where[row]
-        group = found[group_index]
+        group, eom = found[group_index], equations[group_index]
         for name in sweep_dataset.INTERFACE_COORDINATES:
             out[f"interface_{name}"][row] = getattr(group, name)[position]
         termination = result.termination_name(row)
@@ -231,13 +278,17 @@ def compute_chunk(spec_json: str, chunk: dict, radius) -> dict[str, np.ndarray]:
             continue
         out["final_time_s"][row] = result.final_time_s[row]
         state = result.final_state[row]
-        out["final_mach"][row] = _final_mach(group, state)
-        out["final_alpha_deg"][row] = math.degrees(math.atan2(state[1], state[0]))
-        out["final_altitude_m"][row] = float(state[STATE_NAMES.index("altitude_m")])
+        out["final_mach"][row] = float(eom.mach(np.asarray(state)))
+        out["final_alpha_deg"][row] = result.final_saved["alpha_deg"][row]
+        out["final_altitude_m"][row] = float(state[eom.altitude_index])
         time_s, alpha_deg, delta_theta_deg = result.history(row)
         _motion_summary(time_s, alpha_deg, delta_theta_deg, out, row)
-        _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row,
-                      fits.get(row))
+        saved = result.saved_history(row)
+        _motion_summary_3d(saved, state, out, row)
+        three_d = result.motion == "3d"
+        _analyse_case(spec, group, position, time_s,
+                      saved[FITTED_SERIES[result.motion]], termination, out, row,
+                      fits.get(row), saved if three_d else None)
     return out
 
 

@@ -44,7 +44,8 @@ RESULTS = {
     "least_damped_omega_rad_s": ("f", "rad/s", "|Im(lambda)| of that least-damped mode"),
     "least_damped_mode_kind": ("s", None, "kind of that least-damped mode"),
     "regime": ("s", None, "stability regime: divergent, stable, limit-cycle or "
-               "dynamically-unstable (docs/analysis.md section 3)"),
+               "dynamically-unstable (docs/analysis.md section 3); in 3-D divergent, "
+               "stable, coning or dynamically-unstable (iadsim.analysis.regime3d)"),
     "start_amplitude_deg": ("f", "deg", "oscillation amplitude at the start (regime measure)"),
     "end_amplitude_deg": ("f", "deg", "oscillation amplitude at the end (regime measure)"),
     "limit_cycle_amplitude_deg": ("f", "deg", "mean |alpha| of the extrema over the settled "
@@ -68,6 +69,24 @@ RESULTS = {
                             "of the run (the whole run when shorter)"),
     "max_abs_delta_theta_deg": ("f", "deg", "largest |theta - theta'| (hinge angle) over the "
                                 "run"),
+    **{name: ("f", units, text) for name, (units, text) in {
+        "max_total_alpha_deg": ("deg", "largest total angle of attack alpha_T of the "
+                                "aeroshell over the run (planar: max |alpha|)"),
+        "final_total_alpha_amplitude_deg": ("deg", "largest alpha_T over the last second of "
+                                            "the run"),
+        "final_total_alpha_deg": ("deg", "alpha_T where the run stopped"),
+        "max_abs_beta_deg": ("deg", "largest |sideslip| of the aeroshell over the run "
+                             "(planar: 0)"),
+        "final_beta_deg": ("deg", "sideslip where the run stopped"),
+        "max_abs_delta_psi_deg": ("deg", "largest |yaw bend| (hinge phi_z) over the run"),
+        "final_roll_rate_deg_s": ("deg/s", "aeroshell roll rate p where the run stopped"),
+        "coning_angle_deg": ("deg", "mean alpha_T over the last quarter of a coning 3-D run "
+                             "(NaN for any other regime)"),
+        "coning_rate_deg_s": ("deg/s", "turning rate of the non-rolling complex angle of a "
+                              "coning 3-D run (NaN for any other regime)"),
+        "turns": ("1", "revolutions of the non-rolling complex angle beta_nr + i alpha_nr "
+                  "over a 3-D run (NaN for a planar run)"),
+    }.items()},
     "termination": ("s", None, "stop reason: mach, alpha, alpha_iad, duration or "
                     "solver-failure"),
     "status": ("s", None, "solver status: success or failed"),
