@@ -18,13 +18,23 @@ import numpy as np
 from iadsim import modal_coordinates
 from iadsim.backends import program_cache
 from iadsim.backends.batches import Batch, padding_rows
-from iadsim.backends.jax_linalg import XP
+from iadsim.backends.jax_linalg import XP, difference_jacobian
+from iadsim.backends.motion import motion_of
 from iadsim.dynamics import EquationsOfMotion
 
 
 def _jacobians(eom, y):
     def one(eom_i, y_i):
         return jax.jacfwd(lambda state: eom_i(0.0, state, xp=XP))(y_i)
+    return jax.vmap(one)(eom, y)
+
+
+def _difference_jacobians(eom, y):
+    """:func:`_jacobians` by forward differences
+    (:func:`~iadsim.backends.jax_linalg.difference_jacobian`): the 3-D model's, whose AD
+    program takes minutes to compile."""
+    def one(eom_i, y_i):
+        return difference_jacobian(lambda state: eom_i(0.0, state, xp=XP), y_i)
     return jax.vmap(one)(eom, y)
 
 
@@ -69,8 +79,12 @@ def jacobians(eom: EquationsOfMotion, y) -> np.ndarray:
 
 
 def spectral_radius(batch: Batch) -> np.ndarray:
-    """Largest |eigenvalue| of the Jacobian at each case's initial state [1/s]."""
-    values = np.asarray(_eigenvalues(_padded_call(_jacobians, batch.eom, batch.y0)))[:batch.size]
+    """Largest |eigenvalue| of the Jacobian at each case's initial state [1/s] (planar: by
+    AD; 3-D: by forward differences, accurate to ~1e-8 relative, which the choice of a
+    solver at :attr:`~iadsim.solver_options.BackendOptions.stiff_radius_per_s` does not
+    feel)."""
+    function = _jacobians if motion_of(batch.eom).name == "planar" else _difference_jacobians
+    values = np.asarray(_eigenvalues(_padded_call(function, batch.eom, batch.y0)))[:batch.size]
     return np.max(np.abs(values), axis=1)
 
 

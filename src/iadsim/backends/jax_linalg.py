@@ -173,3 +173,23 @@ def lu_solve_unrolled(factors, rhs):
         acc = sum((lu[i, j] * x[j] for j in range(i + 1, size)), jnp.zeros_like(y[i]))
         x[i] = (y[i] - acc) / lu[i, i]
     return jnp.stack(x)
+
+
+# ----------------------------------------------------------------------------- Jacobian
+
+
+def difference_jacobian(field, y, f0=None):
+    """d field / dy (n, n) at ``y`` (n,) by forward differences, the n perturbed states in
+    one ``vmap`` (one copy of ``field`` in the program, where ``jax.jacfwd`` traces its
+    tangent).  The increment of component j is sqrt(eps max(1e-5, |y_j|)), that of
+    Hairer & Wanner's rodas.f; the error is of the order of sqrt(eps) relative.
+
+    A 3-D vector field (:class:`iadsim.dynamics3d.EquationsOfMotion3D`) has 14 times the
+    planar one's operations; its ``jacfwd`` program took 81 s to compile on a 2-core
+    machine, this one the field's own 13 s.
+    """
+    f0 = field(y) if f0 is None else f0
+    step = jnp.sqrt(jnp.finfo(y.dtype).eps * jnp.maximum(1e-5, jnp.abs(y)))
+    shifted = y[None, :] + jnp.diag(step)
+    columns = jax.vmap(field)(shifted)  # row j: field at y + step_j e_j
+    return ((columns - f0[None, :]) / step[:, None]).T

@@ -14,10 +14,15 @@ from iadsim.backends import jax_config  # noqa: F401 -- first: float64 before di
 from typing import ClassVar
 
 import diffrax
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from iadsim.backends.jax_linalg import lu_factor_unrolled, lu_solve_unrolled
+from iadsim.backends.jax_linalg import (
+    difference_jacobian,
+    lu_factor_unrolled,
+    lu_solve_unrolled,
+)
 
 # RODAS4 of Hairer & Wanner, Solving ODEs II (2nd ed., 1996), sec. IV.7 and their code
 # rodas.f (METH = 1), in the transformed form of that code: with W = I / (h gamma) - J,
@@ -51,7 +56,14 @@ class Rodas4(diffrax.AbstractAdaptiveSolver):
     then six linear solves: no Newton iterations, hence no nested loops, which makes a
     step under ``vmap`` about three times cheaper than Kvaerno4's and the program five
     times quicker to trace and compile.  Dense output: cubic Hermite between the steps.
+
+    ``jacobian``: "ad" (forward-mode AD, the planar programs') or "differences"
+    (:func:`~iadsim.backends.jax_linalg.difference_jacobian`, as rodas.f itself does
+    by default: a Rosenbrock method keeps its order with a Jacobian accurate to
+    sqrt(eps)), which the 3-D programs use, whose AD Jacobian takes minutes to compile.
     """
+
+    jacobian: str = eqx.field(static=True, default="ad")
 
     term_structure: ClassVar = diffrax.AbstractTerm
     interpolation_cls: ClassVar = diffrax.ThirdOrderHermitePolynomialInterpolation.from_k
@@ -72,7 +84,10 @@ class Rodas4(diffrax.AbstractAdaptiveSolver):
             return terms.vf(t0, y, args)
 
         f0 = field(y0)
-        jacobian = jax.jacfwd(field)(y0)
+        if self.jacobian == "ad":
+            jacobian = jax.jacfwd(field)(y0)
+        else:
+            jacobian = difference_jacobian(field, y0, f0)
         w = jnp.eye(y0.shape[0], dtype=y0.dtype) / (h * _RODAS4_GAMMA) - jacobian
         factors = lu_factor_unrolled(w)
         stages = []

@@ -46,7 +46,7 @@ def _vector_field(t, y, args):
 
 def _solver(name: str, options: BackendOptions, motion: Motion):
     if name == "rodas4":
-        return Rodas4()
+        return Rodas4() if motion.name == "planar" else Rodas4(jacobian="differences")
     if name in EXPLICIT:
         return {"tsit5": diffrax.Tsit5, "dopri5": diffrax.Dopri5, "dopri8": diffrax.Dopri8}[name]()
     implicit = {"kvaerno3": diffrax.Kvaerno3, "kvaerno4": diffrax.Kvaerno4,
