@@ -45,6 +45,7 @@ import tomli_w
 
 from iadsim import checks, config, paths
 from iadsim.analysis.regime import REGIMES
+from iadsim.analysis.regime3d import REGIMES_3D
 from iadsim.backends import BackendOptions
 from iadsim.errors import InputError
 from iadsim.montecarlo import distributions, sampling
@@ -58,7 +59,7 @@ MONTECARLO_KEYS = ("seed", "sampler", "n", "dispersion", "correlation", "solver"
 STOP_KEYS = ("regime", "half_width", "batch")
 CORRELATION_KEYS = ("paths", "rank")
 #: Outcomes a stop rule may watch: the regimes and a failed run.
-OUTCOMES = REGIMES + ("failed",)
+OUTCOMES = tuple(dict.fromkeys(REGIMES + REGIMES_3D)) + ("failed",)
 DEFAULT_CHUNK_SIZE = 64
 
 

@@ -25,8 +25,16 @@ from scipy import stats
 
 from iadsim import checks
 from iadsim.analysis.regime import REGIMES
+from iadsim.analysis.regime3d import REGIMES_3D
 
 OUTCOMES = REGIMES + ("failed",)
+#: The outcomes of a 3-D dataset (dataset attribute ``motion`` = "3d").
+OUTCOMES_3D = REGIMES_3D + ("failed",)
+
+
+def outcome_names(dataset) -> tuple[str, ...]:
+    """The outcomes of a dataset's motion model: :data:`OUTCOMES`, or :data:`OUTCOMES_3D`."""
+    return OUTCOMES_3D if dataset.attrs.get("motion") == "3d" else OUTCOMES
 INTERVAL_METHODS = ("wilson", "clopper-pearson")
 PERCENTILES = (50.0, 90.0, 99.0)
 #: Per-run outputs the percentiles are given for.
@@ -58,14 +66,15 @@ def outcomes(dataset) -> np.ndarray:
     """The outcome of every run: its regime, or 'failed' (solver failure or no regime)."""
     regime = np.asarray(dataset["regime"].values, dtype=str)
     status = np.asarray(dataset["status"].values, dtype=str)
-    return np.where((status == "success") & np.isin(regime, REGIMES), regime, "failed")
+    known = outcome_names(dataset)[:-1]
+    return np.where((status == "success") & np.isin(regime, known), regime, "failed")
 
 
 def probabilities(dataset, confidence: float = CONFIDENCE, method: str = "wilson") -> list:
     """One row per outcome: {outcome, count, runs, p, low, high}."""
     found = outcomes(dataset)
     rows = []
-    for outcome in OUTCOMES:
+    for outcome in outcome_names(dataset):
         k = int(np.sum(found == outcome))
         p, low, high = proportion_interval(k, found.size, confidence, method)
         rows.append({"outcome": outcome, "count": k, "runs": int(found.size), "p": p,
@@ -139,5 +148,5 @@ def text(summary: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["OUTCOMES", "half_width", "outcomes", "percentiles", "probabilities",
-           "proportion_interval", "summarise", "text"]
+__all__ = ["OUTCOMES", "OUTCOMES_3D", "half_width", "outcome_names", "outcomes",
+           "percentiles", "probabilities", "proportion_interval", "summarise", "text"]

@@ -198,6 +198,8 @@ def global_attributes(spec: SweepSpec, base_config: dict) -> dict:
         "spec_toml": spec.to_toml(),
         "base_config_json": json.dumps(base_config, sort_keys=True, default=str),
         "dimensions": ", ".join(spec.dims),
+        # (the first case's motion model: its regimes' vocabulary, iadsim.montecarlo.statistics)
+        "motion": str(base_config.get("config", {}).get("case", {}).get("motion", "planar")),
         "Conventions": "CF-1.8",
         # The kernels that rounded it (of the assembling process; the workers inherit its
         # environment): a sweep's last bits depend on them (docs/sweeps.md).
