@@ -149,13 +149,7 @@ def _vehicle(table: dict, base_dir: Path) -> tuple[Vehicle, str]:
         aero_table = body_table.pop("aero", {})
         base_body = getattr(base, name) if base else None
         model = _aero(aero_table, name, base_dir, cmq, base_body.aero if base_body else None)
-        # (the 3-D model's body fields keep Body's defaults when not given: a temporary
-        # reader of them until the configuration side of the 3-D model lands)
-        optional = {} if base_body else {
-            key: getattr(Body, key) for key in ("roll_inertia_kg_m2", "y_cm_m")
-            if key not in body_table}
-        bodies[name] = _build(Body, body_table, f"vehicle.{name}", base_body, aero=model,
-                              **optional)
+        bodies[name] = _build(Body, body_table, f"vehicle.{name}", base_body, aero=model)
     vehicle = Vehicle(aeroshell=bodies["aeroshell"], iad=bodies["iad"],
                       interface=Interface(0.0, 0.0), rigid=rigid)
     return vehicle, cmq
