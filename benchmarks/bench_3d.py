@@ -35,7 +35,7 @@ from reference_time import reference_seconds
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: Estimates until the presets carry them [kg m^2].
+#: The paper preset's roll inertias (estimates, docs/user-guide.md) [kg m^2].
 ROLL_INERTIAS = {"aeroshell": {"roll_inertia_kg_m2": 3400.0},
                  "iad": {"roll_inertia_kg_m2": 588.0}}
 DISPERSIONS = [
