@@ -193,3 +193,20 @@ def test_modes_cli_lists_nutation_and_precession(tmp_path, capsys):
     assert main(["modes", str(path)]) == 0
     text = capsys.readouterr().out
     assert "spin p = 100 deg/s" in text and text.count("nutation") >= 2
+
+
+def test_modes_cli_gives_body_axis_modes_their_frequency(tmp_path, capsys):
+    """A CM off the axis: body-axis eigenvalues, no sense of turning; each line's rate is
+    |Im lambda| and its frequency that over 2 pi (not a rate signed by a sense of 0)."""
+    path = tmp_path / "offset.toml"
+    path.write_text(CONFIG.format(case="constant-velocity").replace(
+        "[vehicle.iad]\n", "[vehicle.iad]\ny_cm_m = 0.05\n"))
+    assert main(["modes", str(path)]) == 0
+    lines = [line for line in capsys.readouterr().out.splitlines() if "coupled" in line]
+    oscillating = 0
+    for line in lines:
+        omega = float(line.split("omega")[1].split("rad/s")[0])
+        hertz = float(line.split("rad/s (")[1].split(" Hz")[0])
+        assert omega == pytest.approx(2 * np.pi * hertz, rel=1e-3, abs=1e-9)
+        oscillating += omega > 0.1
+    assert lines and oscillating >= 2

@@ -26,7 +26,7 @@ pytestmark = pytest.mark.slow
 
 #: The planar model's documented agreement per unit growth (BackendOptions, Notes).
 ALPHA_TOLERANCE_DEG = 5e-4
-#: Estimates until the presets carry them (kg m^2).
+#: The paper preset's roll inertias (estimates, docs/user-guide.md) [kg m^2].
 ROLL_INERTIAS = {"vehicle.aeroshell.roll_inertia_kg_m2": 3400.0,
                  "vehicle.iad.roll_inertia_kg_m2": 588.0}
 THREE_D = {"case.motion": "3d", "case.initial.beta_deg": 3.0, "case.initial.p_deg_s": 60.0,

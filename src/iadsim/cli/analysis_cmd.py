@@ -138,9 +138,10 @@ def _mode_line(m) -> str:
         return (f"  {m.kind:16s} decay {m.decay_per_s:+12.6g} 1/s  omega {m.omega_rad_s:10.5g} "
                 f"rad/s  {m.description}")
     zeta = "" if math.isnan(m.damping_ratio) else f"zeta {m.damping_ratio:+.4g}  "
+    # a circular mode's rate is signed by its sense; an axial or a body-axis one has none
+    omega = f"{m.sense * m.omega_rad_s:+11.5g}" if m.sense else f"{m.omega_rad_s:11.5g}"
     return (f"  {m.kind:16s} {m.branch or '-':10s} decay {m.decay_per_s:+12.6g} 1/s  omega "
-            f"{m.sense * m.omega_rad_s:+11.5g} rad/s ({m.omega_rad_s / (2 * math.pi):.4g} Hz)  "
-            f"{zeta}{m.description}")
+            f"{omega} rad/s ({m.omega_rad_s / (2 * math.pi):.4g} Hz)  {zeta}{m.description}")
 
 
 def run_modes(args) -> int:
