@@ -9,8 +9,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from iadsim import config, paths
-from iadsim.cli import main
 from iadsim.case import THREE_D_INITIAL
+from iadsim.cli import main
 from iadsim.config.aero import LINEAR_OPTIONAL_KEYS, REFERENCE_KEY, ROLL_DAMPING_KEY
 from iadsim.errors import InputError
 

@@ -71,8 +71,9 @@ def driver_scatter(ax, dataset, drivers: list):
     outcome = statistics.outcomes(dataset)
     if len(drivers) < 2:
         x = _values(dataset, drivers[0])
-        y = _values(dataset, "max_abs_alpha_deg")
-        labels = (drivers[0], "max_abs_alpha_deg")
+        peak = statistics.percentile_outputs(dataset)[0]
+        y = _values(dataset, peak)
+        labels = (drivers[0], peak)
     else:
         x, y = _values(dataset, drivers[0]), _values(dataset, drivers[1])
         labels = tuple(drivers[:2])
@@ -118,7 +119,9 @@ def write_figures(dataset, directory: Path, summary: dict) -> list[tuple[str, st
     """The figures as PNG files in ``directory``: [(file name, caption), ...]."""
     directory.mkdir(parents=True, exist_ok=True)
     inputs = [p.strip() for p in str(dataset.attrs["dispersed_paths"]).split(",")]
-    shown = inputs + ["max_abs_alpha_deg", "final_amplitude_deg"]
+    peak, final = statistics.percentile_outputs(dataset)
+    angle = "alpha_T" if peak != statistics.PERCENTILE_OUTPUTS[0] else "|alpha|"
+    shown = inputs + [peak, final]
     columns = min(3, len(shown))
     rows = -(-len(shown) // columns)
     figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.2 * rows),
@@ -128,11 +131,11 @@ def write_figures(dataset, directory: Path, summary: dict) -> list[tuple[str, st
     for ax in list(axes.flat)[len(shown):]:
         ax.set_visible(False)
     out = [(_save(figure, directory / "histograms.png").name,
-            "Histograms of the sampled inputs and of the peak and final |alpha|")]
+            f"Histograms of the sampled inputs and of the peak and final {angle}")]
     figure, ax = plt.subplots(figsize=(6, 4))
-    cdf(ax, dataset, "max_abs_alpha_deg", summary)
+    cdf(ax, dataset, peak, summary)
     out.append((_save(figure, directory / "cdf_peak_alpha.png").name,
-                "Empirical CDF of the peak |alpha| with P50/P90/P99 and their bootstrap "
+                f"Empirical CDF of the peak {angle} with P50/P90/P99 and their bootstrap "
                 "intervals"))
     drivers = sensitivity.leading_drivers(dataset)
     figure, ax = plt.subplots(figsize=(6, 4.5))

@@ -8,7 +8,9 @@ with bootstrap intervals, and the stop rule's test.
   z sqrt(k (n - k) / n + z^2 / 4) / (n + z^2), z = Phi^-1(0.975) (Wilson, JASA 22, 1927);
   Clopper--Pearson: the Beta(k, n - k + 1) and Beta(k + 1, n - k) quantiles.
 - **Percentiles** P50/P90/P99 of the peak |alpha| (``max_abs_alpha_deg``) and of the final
-  amplitude (``final_amplitude_deg``, the largest |alpha| over the last second), over the
+  amplitude (``final_amplitude_deg``, the largest |alpha| over the last second); in 3-D of
+  the total angle of attack alpha_T (``max_total_alpha_deg``,
+  ``final_total_alpha_amplitude_deg``); over the
   runs that finished, each with a 95 % percentile-bootstrap interval
   (``scipy.stats.bootstrap``, 2000 resamples, generator seeded from the spec's seed so the
   numbers repeat).
@@ -30,15 +32,26 @@ from iadsim.analysis.regime3d import REGIMES_3D
 OUTCOMES = REGIMES + ("failed",)
 #: The outcomes of a 3-D dataset (dataset attribute ``motion`` = "3d").
 OUTCOMES_3D = REGIMES_3D + ("failed",)
+INTERVAL_METHODS = ("wilson", "clopper-pearson")
+PERCENTILES = (50.0, 90.0, 99.0)
+#: Per-run outputs the percentiles are given for: the peak and the final amplitude of
+#: |alpha| (planar) or of the total angle of attack alpha_T (3-D).
+PERCENTILE_OUTPUTS = ("max_abs_alpha_deg", "final_amplitude_deg")
+PERCENTILE_OUTPUTS_3D = ("max_total_alpha_deg", "final_total_alpha_amplitude_deg")
+
+
+def _three_d(dataset) -> bool:
+    return dataset.attrs.get("motion") == "3d"
 
 
 def outcome_names(dataset) -> tuple[str, ...]:
     """The outcomes of a dataset's motion model: :data:`OUTCOMES`, or :data:`OUTCOMES_3D`."""
-    return OUTCOMES_3D if dataset.attrs.get("motion") == "3d" else OUTCOMES
-INTERVAL_METHODS = ("wilson", "clopper-pearson")
-PERCENTILES = (50.0, 90.0, 99.0)
-#: Per-run outputs the percentiles are given for.
-PERCENTILE_OUTPUTS = ("max_abs_alpha_deg", "final_amplitude_deg")
+    return OUTCOMES_3D if _three_d(dataset) else OUTCOMES
+
+
+def percentile_outputs(dataset) -> tuple[str, str]:
+    """(peak, final amplitude) outputs of a dataset's motion model."""
+    return PERCENTILE_OUTPUTS_3D if _three_d(dataset) else PERCENTILE_OUTPUTS
 BOOTSTRAP_RESAMPLES = 2000
 CONFIDENCE = 0.95
 
@@ -126,7 +139,7 @@ def summarise(dataset, seed: int | None = None, confidence: float = CONFIDENCE,
     out = {"runs": int(dataset.sizes["run"]), "confidence": confidence,
            "interval": method, "probabilities": probabilities(dataset, confidence, method),
            "percentiles": {}}
-    for name in PERCENTILE_OUTPUTS:
+    for name in percentile_outputs(dataset):
         if name in dataset:
             values = np.asarray(dataset[name].values, dtype=float)[ok]
             out["percentiles"][name] = percentiles(values, seed, confidence=confidence)
@@ -148,5 +161,6 @@ def text(summary: dict) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["OUTCOMES", "OUTCOMES_3D", "half_width", "outcome_names", "outcomes",
-           "percentiles", "probabilities", "proportion_interval", "summarise", "text"]
+__all__ = ["OUTCOMES", "OUTCOMES_3D", "PERCENTILE_OUTPUTS", "PERCENTILE_OUTPUTS_3D",
+           "half_width", "outcome_names", "outcomes", "percentile_outputs", "percentiles",
+           "probabilities", "proportion_interval", "summarise", "text"]
