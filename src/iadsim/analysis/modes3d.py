@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from iadsim import rotations as rot
-from iadsim.analysis.modes import ROUND_OFF, mode_eigenvalues
+from iadsim.analysis.modes import ROUND_OFF, Mode, mode_eigenvalues
 from iadsim.case import Case
 from iadsim.constants import DEG
 from iadsim.dynamics import equations_for
@@ -210,23 +210,12 @@ class Mode3D:
     description: str
     shape: dict = field(default_factory=dict, compare=False)
 
-    @property
-    def damping_ratio(self) -> float:
-        size = abs(self.eigenvalue)
-        return -self.eigenvalue.real / size if size > 0 else math.nan
-
-    @property
-    def oscillatory(self) -> bool:
-        return self.omega_rad_s > 0.0
+    # the planar Mode's, on the same fields
+    damping_ratio = Mode.damping_ratio
+    oscillatory = Mode.oscillatory
 
     def as_dict(self) -> dict:
-        ratio = self.damping_ratio
-        return {"decay_per_s": self.decay_per_s, "omega_rad_s": self.omega_rad_s,
-                "sense": self.sense, "kind": self.kind, "branch": self.branch,
-                "description": self.description, "eigenvalue_real": self.eigenvalue.real,
-                "eigenvalue_imag": self.eigenvalue.imag,
-                "damping_ratio": None if math.isnan(ratio) else ratio,
-                "shape": dict(self.shape)}
+        return {**Mode.as_dict(self), "sense": self.sense, "branch": self.branch}
 
 
 def _clean(value: complex, scale: float) -> complex:
