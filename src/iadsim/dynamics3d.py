@@ -48,9 +48,6 @@ VELOCITY, RATES, HINGE_RATES = slice(0, 3), slice(3, 6), slice(6, 9)
 QUATERNION, HINGE, POSITION, ROLL_NR = slice(9, 13), slice(13, 16), slice(16, 19), 19
 ALTITUDE = 18
 
-_E = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
-
-
 def _vec(y, part: slice):
     return tuple(y[i] for i in range(part.start, part.stop))
 
@@ -105,15 +102,28 @@ def kinematics(vehicle: Vehicle, y) -> Kinematics:
         iad_inertia=iad_inertia)
 
 
-def partial_velocities(vehicle: Vehicle, k: Kinematics):
-    """Columns (one per generalised speed) of A_s, W_s, A_i, W_i; ``None`` is zero."""
-    hinge_columns = [rot.neg(rot.right_jacobian_of(k.hinge_rotation, e)) for e in _E]
-    a_s = list(_E) + [rot.cross(e, k.shell_cm) for e in _E] + [None] * 3
-    w_s = [None] * 3 + list(_E) + [None] * 3
-    w_i = [None] * 3 + list(_E) + hinge_columns
-    a_i = list(_E) + [rot.cross(e, k.iad_cm) for e in _E] + [
-        rot.cross(c, k.iad_cm) for c in hinge_columns]
-    return a_s, w_s, a_i, w_i
+def _materialise(xp, tree):
+    """``xp.materialise(tree)`` where the namespace has it (a compiling one: the shared
+    parts are computed once, not again in every consumer), ``tree`` otherwise."""
+    materialise = getattr(xp, "materialise", None)
+    return tree if materialise is None else materialise(tree)
+
+
+def inertia_about_c(inertia_rows, mass: float, r):
+    """A body's inertia about C in aeroshell axes: its own about its CM (rows) plus
+    m (|r|^2 I - r r^T), r its CM from C (parallel axes)."""
+    x, y, z = r
+    s = x * x + y * y + z * z
+    offset = ((s - x * x, -x * y, -x * z), (-x * y, s - y * y, -y * z),
+              (-x * z, -y * z, s - z * z))
+    return tuple(tuple(inertia_rows[j][n] + mass * offset[j][n] for n in range(3))
+                 for j in range(3))
+
+
+def _cross_rows(r):
+    """Rows of [r]x, the matrix of r x ."""
+    x, y, z = r
+    return ((0.0, -z, y), (z, 0.0, -x), (-y, x, 0.0))
 
 
 def iad_inertia_times(k: Kinematics, w):
@@ -222,39 +232,63 @@ class EquationsOfMotion3D:
         return rem_a_s, None, rem_a_i, rem_alpha_i
 
     def system(self, y, xp=np):
-        """(M, f, free speeds, kinematics, loads) at state ``y``."""
+        """(M, f, free speeds, kinematics, loads) at state ``y``: Kane's equations in 3 x 3
+        blocks of the speeds (v_C, omega, dphi/dt).  With the partial velocities
+        A_s = [I, -[r_s]x, 0], W_s = [0, I, 0], W_i = [0, I, -J], A_i = [I, -[r_i]x, [r_i]x J]
+        (J = J_r(phi); r_s, r_i the CMs from C) the kinetic-energy matrix is
+
+            [ m I      -[c]x     m_i [r_i]x J ]    m = m_s + m_i, c = m_s r_s + m_i r_i,
+            [  .     K_s + K_i     -K_i J     ]    K_k the inertia of body k about C,
+            [  .         .       J^T K_i J    ]
+
+        and the generalised forces f_v = F_C + g_s + g_i, f_omega = T_s + r_s x g_s + T_i',
+        f_phi = -J^T T_i' + the hinge's, with g_k = m_k (gravity - rem_a_k) (the
+        velocity-dependent accelerations), T_k the aerodynamic moment less the gyroscopic
+        one and T_i' = T_i + r_i x g_i (docs/theory-3d.md)."""
         vehicle = self.vehicle
         shell, iad = vehicle.aeroshell, vehicle.iad
-        k = kinematics(vehicle, y)
-        loads = self.loads(y, k, xp)
-        a_s, w_s, a_i, w_i = partial_velocities(vehicle, k)
+        k = _materialise(xp, kinematics(vehicle, y))
+        loads = _materialise(xp, self.loads(y, k, xp))
         free = free_speeds(vehicle)
         m_s, m_i = shell.mass_kg, iad.mass_kg
-        i_w_s = [None if w is None else inertia_times(shell, w) for w in w_s]
-        i_w_i = [None if w is None else iad_inertia_times(k, w) for w in w_i]
-        size = len(free)
-        matrix = [[None] * size for _ in range(size)]
-        for row, j in enumerate(free):  # symmetric: the upper triangle, mirrored
-            for col in range(row, size):
-                n = free[col]
-                matrix[row][col] = matrix[col][row] = (
-                    m_s * rot.dot(a_s[j], a_s[n]) + rot.dot(w_s[j], i_w_s[n])
-                    + m_i * rot.dot(a_i[j], a_i[n]) + rot.dot(w_i[j], i_w_i[n]))
+        r_s, r_i = k.shell_cm, k.iad_cm
+        jr = rot.right_jacobian_rows(k.hinge_rotation)
+        own_s = ((shell.roll_inertia_kg_m2, 0.0, 0.0), (0.0, shell.inertia_kg_m2, 0.0),
+                 (0.0, 0.0, shell.inertia_kg_m2))
+        k_s = inertia_about_c(own_s, m_s, r_s)
+        k_i = inertia_about_c(k.iad_inertia, m_i, r_i)
+        k_i_j = rot.matmul(k_i, jr)
+        mass = m_s + m_i
+        v_omega = _cross_rows(rot.neg(rot.add(rot.scale(m_s, r_s), rot.scale(m_i, r_i))))
+        v_phi = rot.matmul(_cross_rows(rot.scale(m_i, r_i)), jr)
+        omega_omega = tuple(tuple(k_s[j][n] + k_i[j][n] for n in range(3)) for j in range(3))
+        omega_phi = tuple(tuple(-k_i_j[j][n] for n in range(3)) for j in range(3))
+        phi_phi = rot.matmul(rot.transpose(jr), k_i_j)
+        blocks = {(0, 0): ((mass, 0.0, 0.0), (0.0, mass, 0.0), (0.0, 0.0, mass)),
+                  (0, 1): v_omega, (0, 2): v_phi, (1, 1): omega_omega, (1, 2): omega_phi,
+                  (2, 2): phi_phi}
+
+        def entry(j, n):  # the upper triangle's blocks, mirrored
+            if j > n:
+                j, n = n, j
+            return blocks[(j // 3, n // 3)][j % 3][n % 3]
+
+        matrix = [[entry(j, n) for n in free] for j in free]
         rem_a_s, _, rem_a_i, rem_alpha_i = self.inertia_remainders(k)
         gyro_s = rot.cross(k.rates, inertia_times(shell, k.rates))
         gyro_i = rot.add(iad_inertia_times(k, rem_alpha_i),
                          rot.cross(k.iad_rates, iad_inertia_times(k, k.iad_rates)))
         at_c = rot.add(loads.aero_force, loads.iad_aero_force, loads.thrust_force,
                        loads.iad_thrust_force)
-        inertia_s = rot.sub(rot.scale(m_s, loads.gravity), rot.scale(m_s, rem_a_s))
-        inertia_i = rot.sub(rot.scale(m_i, loads.gravity), rot.scale(m_i, rem_a_i))
-        forces = []
-        for j in free:
-            f = (rot.dot(_E[j] if j < 3 else None, at_c)
-                 + rot.dot(w_s[j], rot.sub(loads.aero_moment, gyro_s))
-                 + rot.dot(w_i[j], rot.sub(loads.iad_aero_moment, gyro_i))
-                 + rot.dot(a_s[j], inertia_s) + rot.dot(a_i[j], inertia_i))
-            forces.append(f + loads.hinge_forces[j - 6] if j >= 6 else f)
+        g_s = rot.scale(m_s, rot.sub(loads.gravity, rem_a_s))
+        g_i = rot.scale(m_i, rot.sub(loads.gravity, rem_a_i))
+        moment_i = rot.add(rot.sub(loads.iad_aero_moment, gyro_i), rot.cross(r_i, g_i))
+        f_phi = rot.sub(loads.hinge_forces, rot.transpose_matvec(jr, moment_i))
+        generalised = (*rot.add(at_c, g_s, g_i),
+                       *rot.add(rot.sub(loads.aero_moment, gyro_s), rot.cross(r_s, g_s),
+                                moment_i),
+                       *f_phi)
+        forces = [generalised[j] for j in free]
         return matrix, forces, free, k, loads
 
     def accelerations(self, y, xp=np):

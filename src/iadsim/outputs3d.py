@@ -20,7 +20,6 @@ from iadsim.dynamics3d import (
     EquationsOfMotion3D,
     _vec,
     inertia_times,
-    partial_velocities,
     total_alpha,
 )
 
@@ -83,10 +82,9 @@ def _moments_about_cm(eom: EquationsOfMotion3D, y):
     accelerations = eom.accelerations(y)
     matrix, forces, free, k, loads = eom.system(y)
     shell = eom.vehicle.aeroshell
-    a_s, w_s, _, _ = partial_velocities(eom.vehicle, k)
     rem_a_s, _, _, _ = eom.inertia_remainders(k)
-    a_cm = rot.add(rem_a_s, *(rot.scale(accelerations[j], a_s[j]) for j in range(6)))
     alpha = tuple(accelerations[3 + i] for i in range(3))
+    a_cm = rot.add(rem_a_s, tuple(accelerations[:3]), rot.cross(alpha, k.shell_cm))
     hinge_force = rot.sub(rot.scale(shell.mass_kg, a_cm),
                           rot.add(loads.aero_force, loads.thrust_force,
                                   rot.scale(shell.mass_kg, loads.gravity)))

@@ -49,6 +49,17 @@ def neg(a):
     return (-a[0], -a[1], -a[2])
 
 
+def transpose(rows):
+    """The transpose of a 3 x 3 matrix given by its rows."""
+    return tuple(tuple(rows[j][i] for j in range(3)) for i in range(3))
+
+
+def matmul(a, b):
+    """a b of two 3 x 3 matrices given by their rows."""
+    return tuple(tuple(a[i][0] * b[0][n] + a[i][1] * b[1][n] + a[i][2] * b[2][n]
+                       for n in range(3)) for i in range(3))
+
+
 # ----------------------------------------------------------------------------- quaternions
 
 
@@ -165,6 +176,17 @@ def right_jacobian_of(rv: RotationVector, x):
     B = (t - sin t)/t^3: the body rate of exp([phi]x) is J_r(phi) dphi/dt."""
     first = cross(rv.phi, x)
     return add(x, scale(-rv.a, first), scale(rv.b, cross(rv.phi, first)))
+
+
+def right_jacobian_rows(rv: RotationVector):
+    """Rows of J_r(phi) = I - A [phi]x + B [phi]x^2 = (1 - B |phi|^2) I - A [phi]x
+    + B phi phi^T (the matrix of :func:`right_jacobian_of`)."""
+    x, y, z = rv.phi
+    a, b = rv.a, rv.b
+    d = 1.0 - b * (x * x + y * y + z * z)
+    return ((d + b * x * x, a * z + b * x * y, -a * y + b * x * z),
+            (-a * z + b * x * y, d + b * y * y, a * x + b * y * z),
+            (a * y + b * x * z, -a * x + b * y * z, d + b * z * z))
 
 
 def right_jacobian_rate_of(rv: RotationVector, phi_rate):

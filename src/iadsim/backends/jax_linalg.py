@@ -100,6 +100,11 @@ class _JaxNamespace:
         def solve(matrix, rhs):
             return solve_spd_unrolled(matrix, rhs)
 
+    @staticmethod
+    def materialise(tree):
+        """``tree`` computed once, where the equations say its parts are shared."""
+        return jax.lax.optimization_barrier(tree)
+
     def __getattr__(self, name):
         return getattr(jnp, name)
 
