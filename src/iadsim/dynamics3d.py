@@ -103,8 +103,9 @@ def kinematics(vehicle: Vehicle, y) -> Kinematics:
 
 
 def _materialise(xp, tree):
-    """``xp.materialise(tree)`` where the namespace has it (a compiling one: the shared
-    parts are computed once, not again in every consumer), ``tree`` otherwise."""
+    """``tree`` through ``xp.materialise`` where the namespace has one (the compiled
+    backend's: shared intermediates computed once, :mod:`iadsim.backends.jax_linalg`),
+    unchanged otherwise."""
     materialise = getattr(xp, "materialise", None)
     return tree if materialise is None else materialise(tree)
 
@@ -274,7 +275,7 @@ class EquationsOfMotion3D:
             return blocks[(j // 3, n // 3)][j % 3][n % 3]
 
         matrix = [[entry(j, n) for n in free] for j in free]
-        rem_a_s, _, rem_a_i, rem_alpha_i = self.inertia_remainders(k)
+        rem_a_s, _, rem_a_i, rem_alpha_i = _materialise(xp, self.inertia_remainders(k))
         gyro_s = rot.cross(k.rates, inertia_times(shell, k.rates))
         gyro_i = rot.add(iad_inertia_times(k, rem_alpha_i),
                          rot.cross(k.iad_rates, iad_inertia_times(k, k.iad_rates)))

@@ -85,8 +85,13 @@ def replace_unchecked(obj, **changes):
 # ----------------------------------------------------------------------------- namespace
 
 
+#: Columns of the table :meth:`_JaxNamespace.materialise` stacks a tree's leaves into.
+_TABLE_WIDTH = 4
+
+
 class _JaxNamespace:
-    """``jax.numpy`` with a ``linalg.solve`` for the small SPD systems of the dynamics.
+    """``jax.numpy`` with a ``linalg.solve`` for the small SPD systems of the dynamics, and
+    :meth:`materialise` for the intermediates the 3-D equations share.
 
     The equations of motion end in one 4 x 4 solve with the kinetic-energy matrix, which is
     symmetric positive definite.  Under ``vmap`` on CPU, ``jnp.linalg.solve`` is a LAPACK
@@ -102,8 +107,25 @@ class _JaxNamespace:
 
     @staticmethod
     def materialise(tree):
-        """``tree`` computed once, where the equations say its parts are shared."""
-        return jax.lax.optimization_barrier(tree)
+        """``tree`` (a pytree of scalars per case) computed once, in one buffer.
+
+        XLA's CPU fusion recomputes a cheap shared intermediate inside every fusion that
+        consumes it: the 3-D field's kinematics and loads were computed again for each row
+        of its mass matrix (3,279 arithmetic operations compiled of 1,796 traced).  Stacked
+        into one 2-D table and indexed back, they are kept as a buffer (XLA neither fuses
+        through the table nor removes it, as it does an ``optimization_barrier`` or a 1-D
+        stack): 2,703 compiled with the kinematics, loads and inertia remainders
+        materialised; the vmapped field 3.3 -> 0.8-1.2 us a case (64 cases), a 64-case
+        3-D Tsit5 free-flight chunk 4.8 -> 0.85 s (R = 1.6-1.7 s).
+        """
+        leaves, treedef = jax.tree_util.tree_flatten(tree)
+        width = _TABLE_WIDTH
+        rows = -(-len(leaves) // width)
+        cells = [jnp.asarray(leaf, dtype=jnp.float64) for leaf in leaves]
+        cells += [jnp.zeros((), dtype=jnp.float64)] * (rows * width - len(leaves))
+        table = jnp.asarray([cells[r * width:(r + 1) * width] for r in range(rows)])
+        return jax.tree_util.tree_unflatten(
+            treedef, [table[i // width, i % width] for i in range(len(leaves))])
 
     def __getattr__(self, name):
         return getattr(jnp, name)
