@@ -71,7 +71,7 @@ def batched_vs_scipy(chunk: int, sample: int) -> None:
     batch, _, _ = build_batch(sweep, np.arange(chunk))
     options = BackendOptions()
     radius = jb.spectral_radius(batch)
-    picked = [options.solver_for(r) for r in radius]
+    picked = [options.solver_for(r, "3d") for r in radius]
     print(f"(a) {chunk} cases, spectral radius {radius.min():.0f}..{radius.max():.0f} 1/s "
           f"('auto' would pick {', '.join(f'{n} x {picked.count(n)}' for n in sorted(set(picked)))}"
           "; all solved with tsit5 here)")

@@ -89,6 +89,11 @@ class BackendOptions:
         grow with the radius (~7 per second of flight per 1/s of radius), while Rodas4
         needs ~1100 per 20 s flight at any radius for ~2.5x the cost per step: explicit
         wins below ~200 1/s (measurements in docs/sweeps.md).
+    stiff_radius_3d_per_s
+        The same threshold for 3-D cases [1/s].  A 3-D Rodas4 step takes its 20-state
+        Jacobian by differences: on 64 dispersed 3-D free flights of radius 200-400 1/s,
+        Rodas4 took 813 steps at 3.2 ms a step, Tsit5 1,929 at 0.5 ms (2.62 s against
+        0.98 s warm, and 64 s against 2 s to compile), so Tsit5 wins up to ~1000 1/s.
     implicit_pcoeff, implicit_icoeff
         PID step-size coefficients for the implicit solvers (PI control: with the default
         I controller Kvaerno5 rejected ~30 % of its steps on stiff free flights).
@@ -115,6 +120,7 @@ class BackendOptions:
     max_steps: int = 200_000
     min_step_s: float = 1e-10
     stiff_radius_per_s: float = 200.0
+    stiff_radius_3d_per_s: float = 1000.0
     implicit_pcoeff: float = 0.3
     implicit_icoeff: float = 0.4
 
@@ -123,7 +129,7 @@ class BackendOptions:
         checks.one_of("soft_solver", self.soft_solver, EXPLICIT + IMPLICIT)
         checks.one_of("stiff_solver", self.stiff_solver, EXPLICIT + IMPLICIT)
         checks.in_range("rtol", self.rtol, 1e-13, 1e-2)
-        for name in (*ATOL_FIELDS, "stiff_radius_per_s"):
+        for name in (*ATOL_FIELDS, "stiff_radius_per_s", "stiff_radius_3d_per_s"):
             checks.positive(name, getattr(self, name))
         checks.in_range("samples_per_s", self.samples_per_s, 1e-3, 1e5)
         checks.integer_at_least("max_steps", self.max_steps, 10)
@@ -151,12 +157,12 @@ class BackendOptions:
                    "quaternion": 0.5 * self.atol_angle_rad}
         return np.array([by_kind[state_kind(name)] for name in state_names])
 
-    def solver_for(self, radius_per_s: float) -> str:
-        """The solver 'auto' picks for a case of this spectral radius."""
+    def solver_for(self, radius_per_s: float, motion: str = "planar") -> str:
+        """The solver 'auto' picks for a case of this spectral radius and motion model."""
         if self.solver != "auto":
             return self.solver
-        return self.stiff_solver if radius_per_s > self.stiff_radius_per_s \
-            else self.soft_solver
+        threshold = self.stiff_radius_3d_per_s if motion == "3d" else self.stiff_radius_per_s
+        return self.stiff_solver if radius_per_s > threshold else self.soft_solver
 
 
 def state_kind(name: str) -> str:

@@ -88,3 +88,23 @@ def test_the_backends_series_are_the_trajectorys():
             np.testing.assert_allclose(np.asarray(values), trajectory[name], rtol=0,
                                        atol=1e-12, err_msg=f"{name} ({xp.__name__})")
     assert np.ptp(trajectory["beta_nr_deg"]) > 1.0  # the motion is not planar
+
+
+def test_a_3d_plan_keeps_tsit5_up_to_the_3d_threshold():
+    """'auto' sends a 3-D case to Rodas4 only above ``stiff_radius_3d_per_s`` (its Rodas4
+    steps take a 20-state Jacobian by differences), a planar one above
+    ``stiff_radius_per_s``: a 3-D hinge of radius between the two stays explicit."""
+    from iadsim.backends import BackendOptions
+    from iadsim.sweep.chunks import plan_chunks
+    from iadsim.sweep.spec import Axis, SweepSpec
+
+    options = BackendOptions()
+    spec = SweepSpec.of_preset("free-flight", fixed={"case.motion": "3d",
+                                                     "vehicle.cmq": "stable"},
+                               points=(Axis("interface.kappa_hat", (3.0, 40.0)),
+                                       Axis("interface.eta_hat", (1.0, 1.0))))
+    chunks, radius = plan_chunks(spec)
+    assert options.stiff_radius_per_s < radius[1] < options.stiff_radius_3d_per_s, radius
+    assert [chunk.solver for chunk in chunks] == ["tsit5"]
+    assert options.solver_for(radius[1]) == "rodas4"  # as a planar case it would not be
+    assert options.solver_for(2 * options.stiff_radius_3d_per_s, "3d") == "rodas4"

@@ -52,7 +52,7 @@ def both_paths(request, suite_stored_runs):
     spec = _spec(request.param)
     options = BackendOptions()
     batch, found, where = build_batch(spec, np.arange(spec.size))
-    solvers = [options.solver_for(r) for r in jb.spectral_radius(batch)]
+    solvers = [options.solver_for(r, "3d") for r in jb.spectral_radius(batch)]
     jax = {}
     for name in sorted(set(solvers)):
         rows = np.flatnonzero(np.array(solvers) == name)

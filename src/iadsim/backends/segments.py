@@ -124,6 +124,7 @@ def program_options(options: BackendOptions, solver_name: str) -> BackendOptions
     kept = {"solver": defaults.solver, "soft_solver": defaults.soft_solver,
             "stiff_solver": defaults.stiff_solver, "samples_per_s": defaults.samples_per_s,
             "stiff_radius_per_s": defaults.stiff_radius_per_s,
+            "stiff_radius_3d_per_s": defaults.stiff_radius_3d_per_s,
             "min_step_s": defaults.min_step_s}
     if solver_name not in IMPLICIT:
         kept.update(implicit_pcoeff=defaults.implicit_pcoeff,

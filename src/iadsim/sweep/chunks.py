@@ -36,6 +36,7 @@ from iadsim.analysis.regime import classify_regime
 from iadsim.analysis.regime3d import classify_3d
 from iadsim.backends import jax_backend as jb
 from iadsim.backends.jax_backend import Structure
+from iadsim.backends.motion import motion_of
 from iadsim.errors import InputError
 from iadsim.simulate import equations_for
 from iadsim.sweep import cases as sweep_cases
@@ -89,12 +90,14 @@ def build_batch(spec: SweepSpec, indices):
 def plan_chunks(spec: SweepSpec) -> tuple[list[Chunk], np.ndarray]:
     """(chunks, spectral radius per case) for ``spec`` (see the module docstring)."""
     radius = np.empty(spec.size)
+    motion = np.empty(spec.size, dtype=object)
     for start in range(0, spec.size, PLAN_BLOCK):
         block = np.arange(start, min(start + PLAN_BLOCK, spec.size))
         batch, _, _ = build_batch(spec, block)
         radius[block] = jb.spectral_radius(batch)
+        motion[block] = motion_of(batch.eom).name
     options = spec.solver
-    solvers = np.array([options.solver_for(r) for r in radius])
+    solvers = np.array([options.solver_for(r, m) for r, m in zip(radius, motion, strict=True)])
     # The stiff (slow) class first, so its chunks start early.
     names = [options.stiff_solver, options.soft_solver] if options.solver == "auto" \
         else [options.solver]
