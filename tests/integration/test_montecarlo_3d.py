@@ -15,6 +15,7 @@ from iadsim import montecarlo as mc
 from iadsim.analysis.regime3d import REGIMES_3D
 from iadsim.montecarlo import statistics
 from iadsim.simulate import simulate
+from iadsim.sweep import chunks
 
 pytestmark = pytest.mark.slow
 
@@ -51,6 +52,9 @@ def test_every_run_has_a_3d_regime(dataset):
     rows = statistics.probabilities(dataset)
     assert [row["outcome"] for row in rows] == list(REGIMES_3D) + ["failed"]
     assert sum(row["count"] for row in rows) == 8 and rows[-1]["count"] == 0
+    # no envelope growth rate in 3-D (as in simulate), and the dataset says why
+    assert np.all(np.isnan(dataset["growth_rate_at_stop_per_s"].values))
+    assert set(dataset["growth_reason"].values) == {chunks.NO_GROWTH_3D}
 
 
 def test_the_dispersed_initial_state_is_the_first_sample(dataset):

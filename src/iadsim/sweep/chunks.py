@@ -137,6 +137,14 @@ def _chunk_fits(result, count: int) -> dict:
                     strict=True))
 
 
+#: ``growth_reason`` of a 3-D case, which has no envelope growth rate (nor has a 3-D
+#: ``iadsim simulate``): the envelope of one component of the complex angle beats between
+#: the two circular modes, so a two-cycle window's growth rate is not the motion's; and its
+#: fits cost 36 ms a case (of a 3-D Monte Carlo's 80 ms).
+NO_GROWTH_3D = ("3-D: none (the non-rolling angle's envelope beats between the circular "
+                "modes; the regime is iadsim.analysis.regime3d's)")
+
+
 def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, row,
                   fit, saved=None) -> None:
     """Regime, linear modes at the initial condition and (with ``spec.fit``) the given
@@ -152,13 +160,14 @@ def _analyse_case(spec, group, position, time_s, alpha_deg, termination, out, ro
         out["fit_reason"][row] = fit.reason
         out["fit_refinement"][row] = fit.refinement
     if time_s.size >= 3:
-        growth = envelope_growth(time_s, alpha_deg)
-        _growth_summary(growth, out, row)
         if saved is None:
+            growth = envelope_growth(time_s, alpha_deg)
+            _growth_summary(growth, out, row)
             regime = classify_regime(time_s, alpha_deg, termination, growth)
             out["limit_cycle_amplitude_deg"][row] = regime.limit_cycle_amplitude_deg
             out["settled_growth_per_cycle"][row] = regime.settled_growth_per_cycle
         else:
+            out["growth_reason"][row] = NO_GROWTH_3D
             regime = classify_3d(time_s, saved["alpha_nr_deg"], saved["beta_nr_deg"],
                                  saved["total_alpha_deg"], termination)
             out["coning_angle_deg"][row] = regime.coning_angle_deg
