@@ -294,11 +294,11 @@ class EquationsOfMotion3D:
 
     def accelerations(self, y, xp=np):
         """ds/dt of all nine generalised speeds (zero for the locked ones)."""
-        return self._solve(y, xp)[0]
+        return self.solve(y, xp)[0]
 
-    def _solve(self, y, xp=np):
-        """(ds/dt, the kinematics) at state ``y``."""
-        matrix, forces, free, k, _ = self.system(y, xp)
+    def solve(self, y, xp=np):
+        """(ds/dt of the nine speeds, the kinematics, the loads) at state ``y``."""
+        matrix, forces, free, k, loads = self.system(y, xp)
         zero = 0.0 * y[0]
         matrix = xp.asarray([[entry + zero for entry in row] for row in matrix])
         rhs = xp.stack([f + zero for f in forces])
@@ -310,7 +310,7 @@ class EquationsOfMotion3D:
         values = [zero] * 9
         for index, j in enumerate(free):
             values[j] = solution[index]
-        return values, k
+        return values, k, loads
 
     def one_state(self, t, y):
         """dy/dt at one state on Python floats (:mod:`iadsim.scalar_math`)."""
@@ -318,7 +318,7 @@ class EquationsOfMotion3D:
 
     def __call__(self, t, y, xp=np):
         """dy/dt for state ``y`` (time does not enter explicitly)."""
-        accelerations, k = self._solve(y, xp)
+        accelerations, k, _ = self.solve(y, xp)
         quaternion_rate = rot.quaternion_rate(_vec(y, QUATERNION), k.rates)
         position_rate = self.planet.position_rate(_vec(y, POSITION),
                                                   rot.matvec(k.attitude, k.velocity))

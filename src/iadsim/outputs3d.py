@@ -79,8 +79,7 @@ def _non_rolling(velocity, roll, xp=np):
 def _moments_about_cm(eom: EquationsOfMotion3D, y):
     """The aeroshell's moment breakdown about its CM (Newton-Euler of the aeroshell with
     the accelerations of the whole system), each a 3-vector in aeroshell axes."""
-    accelerations = eom.accelerations(y)
-    matrix, forces, free, k, loads = eom.system(y)
+    accelerations, k, loads = eom.solve(y)
     shell = eom.vehicle.aeroshell
     rem_a_s, _, _, _ = eom.inertia_remainders(k)
     alpha = tuple(accelerations[3 + i] for i in range(3))
